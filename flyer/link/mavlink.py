@@ -7,24 +7,35 @@ block and change process-wide state.
 
 Receiving never raises out of the endpoint: undecodable bytes are counted in `stats`.
 TCP-client and serial endpoints reconnect by themselves while `run()` is running.
+
+The hot path (docs/performance.md): frames are cut and checked by `flyer.link.frames`
+and decoded only when a field is read (records and GCS forwarding take the raw bytes of
+every packet); the setpoint is packed by `flyer.link.fastpack`; a UDP socket is drained
+of every waiting datagram in one wake-up of the loop. `FAST_CODEC = False` (a subclass,
+as the benchmark's baseline does) is pymavlink's own pack and parse and asyncio's
+datagram transport, as before.
 """
 
 from __future__ import annotations
 
 import asyncio
 import contextlib
+import socket
 import struct
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, ClassVar
 
 import structlog
 from pymavlink.dialects.v20 import ardupilotmega as mavlink2
 
+from flyer.link.fastpack import pack_velocity_setpoint
+from flyer.link.frames import FrameParser, LazyMessage, ParseResult
 from flyer.link.url import LinkUrl
 
-MAVLinkMessage = mavlink2.MAVLink_message
+# pymavlink's message or a `LazyMessage` (which reads like one)
+MAVLinkMessage = mavlink2.MAVLink_message | LazyMessage
 OnMessage = Callable[[MAVLinkMessage, float], None]
 
 log = structlog.get_logger("flyer.link")
@@ -47,7 +58,17 @@ class LinkStats:
     send_backlogged: int = 0  # dropped: the stream could not drain (a stalled link)
     send_errors: int = 0
     reconnects: int = 0
-    by_type_in: dict[str, int] = field(default_factory=dict)
+    by_id_in: dict[int, int] = field(default_factory=dict)  # valid packets per message id
+
+    @property
+    def by_type_in(self) -> dict[str, int]:
+        """`by_id_in` by message name."""
+        return {_name(i): n for i, n in self.by_id_in.items()}
+
+
+def _name(msgid: int) -> str:
+    cls = mavlink2.mavlink_map.get(msgid)
+    return cls.msgname if cls is not None else f"UNKNOWN_{msgid}"
 
 
 class _NullFile:
@@ -63,6 +84,8 @@ class MavlinkEndpoint:
     `on_message(msg, t_rx_s)` is called for every decoded message with the monotonic
     receive time of the bytes that completed it. `send(msg)` packs and writes now.
     """
+
+    FAST_CODEC: ClassVar[bool] = True  # False: pymavlink's pack and parse (the baseline)
 
     def __init__(
         self,
@@ -86,6 +109,7 @@ class MavlinkEndpoint:
             _NullFile(), srcSystem=source_system, srcComponent=source_component
         )
         self.mav.robust_parsing = True
+        self._parser = FrameParser(self.mav)
         self.stats = LinkStats()
         self._on_message = on_message
         # udpin answers a new address only for packets this accepts (e.g. from the
@@ -107,8 +131,37 @@ class MavlinkEndpoint:
         self._closing = False
 
     # ----------------------------------------------------------------- receive
-    def _feed(self, data: bytes, udp_from: tuple[Any, ...] | None = None) -> None:
-        t_rx_s = time.monotonic()
+    def _feed(
+        self, data: bytes, udp_from: tuple[Any, ...] | None = None, t_rx_s: float | None = None
+    ) -> None:
+        if t_rx_s is None:
+            t_rx_s = time.monotonic()
+        if not self.FAST_CODEC:
+            self._feed_pymavlink(data, udp_from, t_rx_s)
+            return
+        stats = self.stats
+        stats.bytes_in += len(data)
+        if self._on_bytes_in is not None:
+            self._on_bytes_in(data, t_rx_s)
+        parser = self._parser
+        try:
+            found = parser.feed(data, ParseResult())
+        except Exception:  # the codec is hostile-input facing: count, never raise
+            stats.bad_packets += 1
+            parser.reset()
+            return
+        stats.bad_packets += found.bad
+        stats.unknown_packets += found.unknown
+        if udp_from is not None and parser.pending:
+            # MAVLink over UDP never splits a frame across datagrams: a torn frame at
+            # the end of one must not swallow the next.
+            stats.truncated += 1
+            parser.reset()
+        if found.messages:
+            self._deliver(found.messages, udp_from, t_rx_s)
+
+    def _feed_pymavlink(self, data: bytes, udp_from: tuple[Any, ...] | None,
+                        t_rx_s: float) -> None:  # fmt: skip
         self.stats.bytes_in += len(data)
         if self._on_bytes_in is not None:
             self._on_bytes_in(data, t_rx_s)
@@ -133,8 +186,10 @@ class MavlinkEndpoint:
                 self.stats.unknown_packets += 1
             else:
                 valid.append(msg)
-        if not valid:
-            return
+        if valid:
+            self._deliver(valid, udp_from, t_rx_s)
+
+    def _deliver(self, valid: list[Any], udp_from: tuple[Any, ...] | None, t_rx_s: float) -> None:
         if (
             udp_from is not None
             and udp_from != self._udp_peer
@@ -147,16 +202,20 @@ class MavlinkEndpoint:
             transport = self._transport
             if transport is not None:
                 self._set_writer(lambda d: transport.sendto(d, udp_from))  # type: ignore[attr-defined]
+        stats = self.stats
+        by_id = stats.by_id_in
+        on_message = self._on_message
         for msg in valid:
-            self.stats.packets_in += 1
-            kind = msg.get_type()
-            self.stats.by_type_in[kind] = self.stats.by_type_in.get(kind, 0) + 1
+            stats.packets_in += 1
+            msgid = msg.get_msgId()
+            by_id[msgid] = by_id.get(msgid, 0) + 1
             try:
-                self._on_message(msg, t_rx_s)
+                on_message(msg, t_rx_s)
             except Exception:
-                log.exception("message handler failed", link=self.name, type=kind)
+                log.exception("message handler failed", link=self.name, type=msg.get_type())
 
     def _reset_parser(self) -> None:
+        self._parser.reset()
         mav = self.mav
         mav.buf = bytearray()
         mav.buf_index = 0
@@ -192,6 +251,33 @@ class MavlinkEndpoint:
             return True
         return False
 
+    def send_velocity_setpoint(
+        self, time_boot_ms: int, target_system: int, target_component: int, frame: int,
+        type_mask: int, vx_mps: float, vy_mps: float, vz_down_mps: float, yaw_rate_rps: float,
+    ) -> bool:  # fmt: skip
+        """SET_POSITION_TARGET_LOCAL_NED (velocity + yaw rate, the rest zero) packed by
+        `flyer.link.fastpack`, the same bytes as pymavlink's pack, written now."""
+        if not self.FAST_CODEC:
+            return self.send(self.mav.set_position_target_local_ned_encode(
+                time_boot_ms, target_system, target_component, frame, type_mask,
+                0.0, 0.0, 0.0, vx_mps, vy_mps, vz_down_mps, 0.0, 0.0, 0.0, 0.0, yaw_rate_rps,
+            ))  # fmt: skip
+        if self._write is None:
+            self.stats.send_dropped += 1
+            return False
+        mav = self.mav
+        try:
+            data = pack_velocity_setpoint(mav, time_boot_ms, target_system, target_component,
+                                          frame, type_mask, vx_mps, vy_mps, vz_down_mps,
+                                          yaw_rate_rps)  # fmt: skip
+        except (struct.error, ValueError, TypeError):  # a field out of its wire range
+            self.stats.send_errors += 1
+            return False
+        if self.send_bytes(data):
+            mav.seq = (mav.seq + 1) % 256
+            return True
+        return False
+
     def send_bytes(self, data: bytes) -> bool:
         write = self._write
         if write is None:
@@ -221,7 +307,14 @@ class MavlinkEndpoint:
         loop = asyncio.get_running_loop()
         url = self.url
         try:
-            if url.scheme == "udpin":
+            if url.scheme in ("udpin", "udpout") and self.FAST_CODEC:
+                listen = url.scheme == "udpin"
+                sock = await _udp_socket(loop, url.host, url.port, listen)
+                udp = _DatagramSocket(self, sock, loop)
+                self._transport = udp  # type: ignore[assignment]
+                if not listen:
+                    self._set_writer(udp.send)
+            elif url.scheme == "udpin":
                 transport, _ = await loop.create_datagram_endpoint(
                     lambda: _Datagram(self), local_addr=(url.host, url.port)
                 )
@@ -350,6 +443,89 @@ def _why(exc: OSError) -> str:
     if isinstance(exc, FileNotFoundError):
         return "no such device"
     return exc.strerror or str(exc)
+
+
+async def _udp_socket(
+    loop: asyncio.AbstractEventLoop, host: str, port: int, listen: bool
+) -> socket.socket:
+    """A non-blocking UDP socket bound to (listen) or connected to (send) host:port."""
+    infos = await loop.getaddrinfo(host, port, type=socket.SOCK_DGRAM)
+    if not infos:
+        raise OSError(f"cannot resolve {host}")
+    family, kind, proto, _name, addr = infos[0]
+    sock = socket.socket(family, kind, proto)
+    try:
+        sock.setblocking(False)
+        if listen:
+            sock.bind(addr)
+        else:
+            sock.connect(addr)
+    except OSError:
+        sock.close()
+        raise
+    return sock
+
+
+class _DatagramSocket:
+    """A UDP socket read in batches: one wake-up of the loop takes every datagram that
+    waits (up to `MAX_BATCH`), where asyncio's datagram transport takes one per wake-up.
+    Sends go straight to the socket: a datagram the kernel cannot take now is dropped
+    and counted (a setpoint queued behind it would only arrive stale)."""
+
+    MAX_BATCH = 64
+
+    def __init__(
+        self, endpoint: MavlinkEndpoint, sock: socket.socket, loop: asyncio.AbstractEventLoop
+    ) -> None:
+        self._endpoint = endpoint
+        self._sock = sock
+        self._loop = loop
+        self._fd = sock.fileno()
+        self.send = sock.send  # connected (udpout) only
+        self._sendto = sock.sendto
+        loop.add_reader(self._fd, self._drain)
+
+    def sendto(self, data: bytes, addr: tuple[Any, ...]) -> None:
+        self._sendto(data, addr)
+
+    def _drain(self) -> None:
+        ep = self._endpoint
+        recvfrom = self._sock.recvfrom
+        batch = []
+        for _ in range(self.MAX_BATCH):
+            try:
+                batch.append(recvfrom(65536))
+            except (BlockingIOError, InterruptedError):
+                break
+            except OSError:
+                # ICMP port unreachable on udpout while nobody listens yet: normal at
+                # start-up (asyncio reports it as error_received)
+                ep.stats.send_errors += 1
+        if batch:
+            t_rx_s = time.monotonic()  # one clock read for the batch: all waited till now
+            feed = ep._feed
+            for data, addr in batch:
+                feed(data, addr, t_rx_s)
+
+    def get_write_buffer_size(self) -> int:
+        return 0  # nothing is ever queued here
+
+    def get_extra_info(self, name: str, default: Any = None) -> Any:
+        if name == "sockname":
+            return self._sock.getsockname()
+        if name == "socket":
+            return self._sock
+        return default
+
+    def is_closing(self) -> bool:
+        return self._fd < 0
+
+    def close(self) -> None:
+        if self._fd >= 0:
+            with contextlib.suppress(Exception):
+                self._loop.remove_reader(self._fd)
+            self._fd = -1
+            self._sock.close()
 
 
 class _Datagram(asyncio.DatagramProtocol):

@@ -320,18 +320,10 @@ class VehicleSession:
 
     def send_velocity(self, cmd: VelocityCommand) -> bool:
         """SET_POSITION_TARGET_LOCAL_NED, velocity + yaw rate, semi-body frame (z down)."""
-        msg = self.endpoint.mav.set_position_target_local_ned_encode(
-            self.time_boot_ms(),
-            self.cfg.target_system,
-            self.cfg.target_component,
-            self.frame,
-            TYPE_MASK_VELOCITY_YAW_RATE,
-            0.0, 0.0, 0.0,
-            cmd.vx_mps, cmd.vy_mps, -cmd.vz_up_mps,
-            0.0, 0.0, 0.0,
-            0.0, cmd.yaw_rate_rps,
+        sent = self.endpoint.send_velocity_setpoint(  # packed by flyer.link.fastpack
+            self.time_boot_ms(), self.cfg.target_system, self.cfg.target_component, self.frame,
+            TYPE_MASK_VELOCITY_YAW_RATE, cmd.vx_mps, cmd.vy_mps, -cmd.vz_up_mps, cmd.yaw_rate_rps,
         )  # fmt: skip
-        sent = self.endpoint.send(msg)
         if sent:
             self.counters.commands_sent += 1
         return sent

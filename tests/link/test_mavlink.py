@@ -126,3 +126,50 @@ async def test_missing_serial_device_is_a_clear_link_error():
     ep = _endpoint("serial:/dev/does-not-exist:57600", [])
     with pytest.raises(LinkError, match="/dev/does-not-exist"):
         await ep.open()
+
+
+async def test_waiting_datagrams_are_read_in_one_wake_up_each_whole():
+    got = []
+    a = _endpoint("udpin:127.0.0.1:0", got, sysid=1)
+    await a.open()
+    codec = mav.MAVLink(None, srcSystem=1, srcComponent=1)
+    frames = [codec.gps_raw_int_encode(k, 3, 1, 2, 3, 4, 5, 6, 7, 8).pack(codec) for k in range(10)]
+    import socket
+
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
+        for f in frames:  # all queued before the loop runs again
+            s.sendto(f, ("127.0.0.1", a.local_port))
+        await _until(lambda: len(got) == 10)
+    try:
+        assert len({t for _m, t in got}) == 1  # one wake-up of the loop took all ten
+        assert [m.get_msgbuf() for m, _t in got] == frames  # raw, whole, in order
+        assert a.stats.by_id_in == {mav.MAVLINK_MSG_ID_GPS_RAW_INT: 10}
+        assert a.stats.by_type_in == {"GPS_RAW_INT": 10}
+    finally:
+        await a.close()
+
+
+class _Baseline(MavlinkEndpoint):
+    FAST_CODEC = False  # pymavlink's pack and parse, asyncio's datagram transport
+
+
+@pytest.mark.parametrize("cls", [MavlinkEndpoint, _Baseline])
+async def test_the_setpoint_arrives_the_same_either_path(cls):
+    got = []
+    a = _endpoint("udpin:127.0.0.1:0", got, sysid=1)
+    await a.open()
+    b = cls(parse_link_url(f"udpout:127.0.0.1:{a.local_port}"), source_system=255,
+            source_component=190, on_message=lambda m, t: None)  # fmt: skip
+    await b.open()
+    try:
+        assert b.send_velocity_setpoint(1234, 1, 1, 8, 1479, 8.44, 8.46, -1.05, 0.472)
+        assert b.send_velocity_setpoint(1235, 1, 1, 8, 1479, 0.0, 0.0, 0.0, 0.0)
+        await _until(lambda: len(got) == 2)
+        m = got[0][0]
+        assert (m.get_type(), m.time_boot_ms, m.coordinate_frame, m.type_mask) == (
+            "SET_POSITION_TARGET_LOCAL_NED", 1234, 8, 1479)
+        assert (m.vx, m.vy, m.vz, m.yaw_rate) == pytest.approx((8.44, 8.46, -1.05, 0.472))
+        assert [g.get_seq() for g, _t in got] == [0, 1] and b.mav.seq == 2
+    finally:
+        await a.close()
+        await b.close()
