@@ -39,6 +39,10 @@ def _parser() -> argparse.ArgumentParser:
     run.add_argument("--gcs", default=None, metavar="URL",
                      help="forward vehicle telemetry to a GCS, e.g. udpout:127.0.0.1:14550 "
                           "(overrides gcs.link)")  # fmt: skip
+    run.add_argument("--loop", choices=("uvloop", "asyncio"), default=None,
+                     help="event loop (default: uvloop where installed, else asyncio's)")
+    run.add_argument("--realtime", action="store_true",
+                     help="ask for SCHED_FIFO real-time scheduling (says once if granted)")
 
     check = sub.add_parser("check-config", help="validate a config file and exit")
     check.add_argument("file", type=Path)
@@ -123,6 +127,19 @@ def cmd_run(args: argparse.Namespace) -> int:
     for line in budget_warnings(cfg):
         structlog.get_logger("flyer").warning("radio budget", problem=line)
 
+    from flyer.link.runtime import LoopUnavailable, loop_factory, request_realtime
+
+    try:
+        _factory, loop_name = loop_factory(args.loop)
+    except LoopUnavailable as exc:
+        print(f"--loop: {exc}", file=sys.stderr)
+        return EXIT_USAGE
+    flog = structlog.get_logger("flyer")
+    if args.realtime:  # said once, either way
+        rt = request_realtime()
+        (flog.info if rt.granted else flog.warning)(
+            "real-time scheduling", granted=rt.granted, detail=rt.detail)
+    flog.info("event loop", loop=loop_name)
     freeze_startup_objects()
 
     async def main() -> dict[str, Any]:
@@ -134,7 +151,7 @@ def cmd_run(args: argparse.Namespace) -> int:
         loop.add_signal_handler(signal.SIGUSR2, daemon.release_kill)
         return await daemon.run(stop, args.duration)
 
-    summary = run_reporting_link_errors(main, LinkError, "flyer")
+    summary = run_reporting_link_errors(main, LinkError, "flyer", loop=args.loop)
     if summary is None:
         return EXIT_USAGE
     _print_summary(summary)
@@ -183,13 +200,17 @@ def cmd_sim_vehicle(args: argparse.Namespace) -> int:
 
 
 def run_reporting_link_errors(
-    main: Callable[[], Coroutine[Any, Any, Any]], error: type[Exception], prog: str
+    main: Callable[[], Coroutine[Any, Any, Any]], error: type[Exception], prog: str,
+    loop: str | None = None,
 ) -> Any:
-    """asyncio.run(main()); a link that cannot open becomes one line (returns None)."""
+    """main() on `loop` (flyer.link.runtime: uvloop where installed); a link that cannot
+    open becomes one line (returns None)."""
+    from flyer.link import runtime
+
     failed: list[BaseException] = []
     result: Any = None
     try:
-        result = asyncio.run(main())
+        result = runtime.run(main, loop)
     except* error as group:
         failed.extend(group.exceptions)
     for exc in failed:
