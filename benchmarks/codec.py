@@ -1,11 +1,15 @@
 """Codec throughput: messages/s through flyer's link layer against pymavlink's bare codec.
 
 The same messages both ways, one per datagram as on UDP:
-- encode: flyer = `MavlinkEndpoint.send(msg)` (pack, sequence, byte counters, the
-  bytes-out hook, a no-op write); bare = `msg.pack(mav)`. Both build the message with
-  the dialect's `*_encode` first (the setpoint the daemon sends at each tick).
-- decode: flyer = `MavlinkEndpoint._feed(datagram, addr)` (parse_buffer, the torn-frame
-  check, counters per type, the message handler); bare = `mav.parse_buffer(datagram)`.
+- encode: flyer = `MavlinkEndpoint.send_velocity_setpoint(...)` (flyer.link.fastpack,
+  sequence, byte counters, the bytes-out hook, a no-op write), as the daemon sends at
+  each tick; flyer_baseline = the link as it was, `send(msg)` of the dialect's
+  `*_encode` (pymavlink's pack); bare = `*_encode` then `msg.pack(mav)`.
+- decode: flyer = `MavlinkEndpoint._feed(datagram, addr)` (framing and CRC, the
+  torn-frame check, counters per id, a handler that reads nothing: the messages flyer
+  does not use); flyer_read = the same with a handler that reads every message (each
+  decoded); flyer_baseline = the link as it was (parse_buffer); bare =
+  `mav.parse_buffer(datagram)`.
 Ratios are taken repetition by repetition.
 """
 
@@ -45,10 +49,22 @@ def _setpoint(codec: mav.MAVLink, k: int) -> mav.MAVLink_message:
     )
 
 
-def _endpoint() -> MavlinkEndpoint:
-    ep = MavlinkEndpoint(parse_link_url("udpout:127.0.0.1:9"), source_system=255,
-                         source_component=190, on_message=lambda _m, _t: None,
-                         on_bytes_out=lambda _d, _t: None, name="bench")  # fmt: skip
+class _BaselineEndpoint(MavlinkEndpoint):
+    FAST_CODEC = False
+
+
+def _read(msg: Any, _t: float) -> None:
+    """Reads two fields of each message, as the vehicle session does (so each is decoded)."""
+    names = mav.mavlink_map[msg.get_msgId()].fieldnames
+    getattr(msg, names[0])
+    getattr(msg, names[-1])
+
+
+def _endpoint(baseline: bool = False, on_message: Any = None) -> MavlinkEndpoint:
+    cls = _BaselineEndpoint if baseline else MavlinkEndpoint
+    ep = cls(parse_link_url("udpout:127.0.0.1:9"), source_system=255, source_component=190,
+             on_message=on_message or (lambda _m, _t: None), on_bytes_out=lambda _d, _t: None,
+             name="bench")  # fmt: skip
     ep._set_writer(lambda _d: None)  # no socket: the layer's own cost only
     return ep
 
@@ -65,8 +81,14 @@ def one_round(n: int) -> dict[str, float]:
     ep = _endpoint()
     t0 = time.perf_counter()
     for k in range(n):
-        ep.send(_setpoint(ep.mav, k))
+        ep.send_velocity_setpoint(k, 1, 1, 8, 1479, 8.44, 8.46, -1.05, 0.472)
     flyer_enc = time.perf_counter() - t0
+
+    ep = _endpoint(baseline=True)
+    t0 = time.perf_counter()
+    for k in range(n):
+        ep.send(_setpoint(ep.mav, k))
+    base_enc = time.perf_counter() - t0
 
     bare = mav.MAVLink(None, srcSystem=255, srcComponent=190)
     t0 = time.perf_counter()
@@ -74,13 +96,16 @@ def one_round(n: int) -> dict[str, float]:
         _setpoint(bare, k).pack(bare)
     bare_enc = time.perf_counter() - t0
 
-    ep = _endpoint()
-    t0 = time.perf_counter()
-    for d in datagrams:
-        ep._feed(d, addr)
-    flyer_dec = time.perf_counter() - t0
-    if ep.stats.packets_in != n:
-        raise RuntimeError(f"flyer decoded {ep.stats.packets_in} of {n} messages")
+    decode: dict[str, float] = {}
+    for name, baseline, handler in (("flyer", False, None), ("flyer_read", False, _read),
+                                    ("flyer_baseline", True, None)):  # fmt: skip
+        ep = _endpoint(baseline, handler)
+        t0 = time.perf_counter()
+        for d in datagrams:
+            ep._feed(d, addr)
+        decode[name] = _rate(n, time.perf_counter() - t0)
+        if ep.stats.packets_in != n:
+            raise RuntimeError(f"{name} decoded {ep.stats.packets_in} of {n} messages")
 
     bare = mav.MAVLink(None)
     bare.robust_parsing = True
@@ -92,8 +117,10 @@ def one_round(n: int) -> dict[str, float]:
     if got != n:
         raise RuntimeError(f"pymavlink decoded {got} of {n} messages")
     return {
-        "encode_flyer": _rate(n, flyer_enc), "encode_bare": _rate(n, bare_enc),
-        "decode_flyer": _rate(n, flyer_dec), "decode_bare": _rate(n, bare_dec),
+        "encode_flyer": _rate(n, flyer_enc), "encode_flyer_baseline": _rate(n, base_enc),
+        "encode_bare": _rate(n, bare_enc), "decode_flyer": decode["flyer"],
+        "decode_flyer_read": decode["flyer_read"],
+        "decode_flyer_baseline": decode["flyer_baseline"], "decode_bare": _rate(n, bare_dec),
     }  # fmt: skip
 
 
@@ -106,6 +133,13 @@ def measure(rounds: int, n: int) -> dict[str, Any]:
             "codec_encode_pymavlink_msgs_per_s": runs([r["encode_bare"] for r in rs], 0),
             "codec_decode_flyer_msgs_per_s": runs([r["decode_flyer"] for r in rs], 0),
             "codec_decode_pymavlink_msgs_per_s": runs([r["decode_bare"] for r in rs], 0),
+            "codec_encode_flyer_baseline_msgs_per_s": runs(
+                [r["encode_flyer_baseline"] for r in rs], 0),
+            "codec_decode_flyer_read_msgs_per_s": runs([r["decode_flyer_read"] for r in rs], 0),
+            "codec_decode_flyer_baseline_msgs_per_s": runs(
+                [r["decode_flyer_baseline"] for r in rs], 0),
+            "ratio_codec_decode_flyer_read_over_pymavlink": runs(
+                [r["decode_flyer_read"] / r["decode_bare"] for r in rs], 3),
             "ratio_codec_encode_flyer_over_pymavlink": runs(
                 [r["encode_flyer"] / r["encode_bare"] for r in rs], 3),
             "ratio_codec_decode_flyer_over_pymavlink": runs(

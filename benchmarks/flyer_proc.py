@@ -10,6 +10,12 @@ line. The instruments are benchmark-only and cheap (one clock read and a list ap
   were written: own work = tick read the sample -> bytes written;
 - `sleep_until` marks the end of the tick's work.
 CPU is this process's `time.process_time()` (every thread) over each window.
+
+Switches for the comparison in one run (benchmarks.compare): `--loop asyncio|uvloop`
+(flyer.link.runtime, as `flyer run --loop`), `--codec pymavlink` (the link layer as it
+was: pymavlink's pack and parse, asyncio's datagram transport; `MavlinkEndpoint`
+with FAST_CODEC off in this process) and
+`--realtime` (SCHED_FIFO, as `flyer run --realtime`).
 """
 
 from __future__ import annotations
@@ -28,6 +34,9 @@ from flyer.config import load_config
 from flyer.daemon import Daemon, Phase, freeze_startup_objects
 from flyer.latency.stats import RollingStats
 from flyer.latest import Latest
+from flyer.link import runtime
+from flyer.link.mavlink import MavlinkEndpoint
+from flyer.vehicle.session import VehicleSession
 
 SETPOINT_MSGID = 84  # SET_POSITION_TARGET_LOCAL_NED
 SUMMARY_KEYS = ("commands_sent", "ticks", "tick_overruns", "command_age_ms", "tick_lateness_ms",
@@ -56,6 +65,11 @@ class Probe:
         self.age_s: list[float] = []  # sample arrival -> setpoint bytes written
         self.tick_total_s: list[float] = []  # tick start -> its work done (sleep starts)
         self.setpoints_t_s: list[float] = []
+        # own work in two stages: sample read -> send_velocity called (the tick's decision:
+        # mapping, envelope, records), send_velocity called -> bytes written (pack + write)
+        self.send_start_s = math.nan
+        self.decide_s: list[float] = []
+        self.send_s: list[float] = []
 
 
 class _Lateness(RollingStats):
@@ -102,7 +116,11 @@ class BenchDaemon(Daemon):
             if math.isfinite(p.read_s):
                 p.own_s.append(t_s - p.read_s)
                 p.age_s.append(t_s - p.sample_t_s)
+                if math.isfinite(p.send_start_s) and p.send_start_s >= p.read_s:
+                    p.decide_s.append(p.send_start_s - p.read_s)
+                    p.send_s.append(t_s - p.send_start_s)
                 p.read_s = math.nan
+            p.send_start_s = math.nan
 
 
 def _instrument(d: BenchDaemon) -> Probe:
@@ -117,7 +135,31 @@ def _instrument(d: BenchDaemon) -> Probe:
         await real_sleep_until(deadline_s)
 
     daemon_mod.sleep_until = sleep_until  # the tick looks it up in the module each time
+    real_send = getattr(VehicleSession, "send_velocity", None)
+    if real_send is not None:  # the stage split of own work (absent: no split, no harm)
+
+        def send_velocity(self: VehicleSession, cmd: Any) -> bool:
+            p.send_start_s = time.monotonic()
+            return bool(real_send(self, cmd))
+
+        VehicleSession.send_velocity = send_velocity  # type: ignore[method-assign]
     return p
+
+
+def context_switches() -> int:
+    """Voluntary context switches of every thread of this process so far: how often it
+    went to sleep to be woken (Linux; 0 elsewhere). The involuntary ones (preempted)
+    measure the machine's load, not flyer."""
+    total = 0
+    try:
+        for task in os.listdir("/proc/self/task"):
+            with open(f"/proc/self/task/{task}/status") as f:
+                for line in f:
+                    if line.startswith("voluntary_ctxt_switches"):
+                        total += int(line.split()[1])
+    except OSError:
+        return 0
+    return total
 
 
 def _window(p: Probe, marks: dict[str, int], t0: float, t1: float, c0: float, c1: float,
@@ -130,7 +172,8 @@ def _window(p: Probe, marks: dict[str, int], t0: float, t1: float, c0: float, c1
 
     return {"wall_s": t1 - t0, "cpu_s": c1 - c0, "overruns": overruns,
             "lateness_s": cut("lateness_s"), "work_s": cut("work_s"), "own_s": cut("own_s"),
-            "age_s": cut("age_s"), "tick_total_s": cut("tick_total_s")}  # fmt: skip
+            "age_s": cut("age_s"), "tick_total_s": cut("tick_total_s"),
+            "decide_s": cut("decide_s"), "send_s": cut("send_s")}  # fmt: skip
 
 
 async def _measure(args: argparse.Namespace) -> dict[str, Any]:
@@ -154,16 +197,20 @@ async def _measure(args: argparse.Namespace) -> dict[str, Any]:
     if args.profile:
         import cProfile
 
-        prof = cProfile.Profile()
+        prof = cProfile.Profile(time.thread_time)  # CPU of the main thread, not wall time
         prof.enable()
     p.on = True
     t0, c0, o0 = time.monotonic(), time.process_time(), d.tick_overruns
+    s0, x0 = os.times().system, context_switches()
     marks: dict[str, int] = {}
     for _ in range(args.windows):
         await asyncio.sleep(args.window_s)
         t1, c1, o1 = time.monotonic(), time.process_time(), d.tick_overruns
+        s1, x1 = os.times().system, context_switches()
         windows.append(_window(p, marks, t0, t1, c0, c1, o1 - o0))
-        t0, c0, o0 = t1, c1, o1
+        windows[-1]["cpu_sys_s"] = s1 - s0  # of cpu_s, in the kernel (syscalls)
+        windows[-1]["context_switches"] = x1 - x0
+        t0, c0, o0, s0, x0 = t1, c1, o1, s1, x1
     p.on = False
     if prof is not None:
         prof.disable()
@@ -183,6 +230,9 @@ async def _measure(args: argparse.Namespace) -> dict[str, Any]:
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("config")
+    ap.add_argument("--loop", choices=runtime.LOOPS, default="uvloop")
+    ap.add_argument("--codec", choices=("fast", "pymavlink"), default="fast")
+    ap.add_argument("--realtime", action="store_true")
     ap.add_argument("--windows", type=int, default=3)
     ap.add_argument("--window-s", type=float, default=5.0)
     ap.add_argument("--start-timeout-s", type=float, default=30.0)
@@ -192,7 +242,14 @@ def main() -> None:
     from flyer import logs
 
     logs.configure(os.environ.get("BENCH_LOG", "warning"), False)
-    out = asyncio.run(_measure(args))
+    if args.codec == "pymavlink":
+        MavlinkEndpoint.FAST_CODEC = False  # this process only: every link as it was
+    realtime = runtime.request_realtime() if args.realtime else None
+    loop_name = runtime.loop_factory(args.loop)[1]
+    out = runtime.run(lambda: _measure(args), args.loop)
+    out["setup"] = {"loop": loop_name, "codec": args.codec,
+                    "realtime": realtime.granted if realtime else False,
+                    "realtime_detail": realtime.detail if realtime else "not asked"}  # fmt: skip
     print(json.dumps(out, default=str), flush=True)
 
 

@@ -77,8 +77,10 @@ def _stop(proc: subprocess.Popen[str]) -> None:
 def run_flyer(
     rate_hz: float, windows: int, window_s: float, *, wait_steer: bool = True,
     start_timeout_s: float = 30.0, profile: str | None = None,
+    setup: tuple[str, ...] = (),
 ) -> dict[str, Any]:
-    """One instrumented daemon run on the rig; its JSON (benchmarks.flyer_proc)."""
+    """One instrumented daemon run on the rig; its JSON (benchmarks.flyer_proc).
+    `setup`: its switches, e.g. ("--loop", "asyncio", "--codec", "pymavlink")."""
     procs: list[subprocess.Popen[str]] = []
     with tempfile.TemporaryDirectory(prefix="flyer-bench-") as tmp:
         try:
@@ -108,6 +110,7 @@ def run_flyer(
                 args.append("--no-wait-steer")
             if profile:
                 args += ["--profile", profile]
+            args += list(setup)  # loop, codec, realtime (benchmarks.flyer_proc)
             flyer = subprocess.Popen(
                 _python("benchmarks.flyer_proc", *args),
                 stdin=subprocess.DEVNULL, stdout=subprocess.PIPE, stderr=subprocess.PIPE,

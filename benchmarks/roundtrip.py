@@ -2,8 +2,11 @@
 
 Three paths to the same far end (benchmarks.echo_proc, a raw UDP echo in its own process):
 - floor: a blocking raw socket sends the already-packed bytes and waits for them back;
-- flyer: flyer's link (MavlinkEndpoint, asyncio UDP): encode + pack + write, then
-  receive + parse + match on the echoed SET_POSITION_TARGET_LOCAL_NED's time_boot_ms;
+- flyer: flyer's link as `flyer run` drives it (uvloop, MavlinkEndpoint's fast path):
+  pack + write the setpoint, then receive + frame + match on the echoed
+  SET_POSITION_TARGET_LOCAL_NED's time_boot_ms;
+- flyer_baseline: the same on asyncio's standard loop with the link as it was
+  (pymavlink's encode, pack and parse, asyncio's datagram transport);
 - mavproxy: the same flyer client, with MAVProxy as a router in the middle
   (`--master udpout:echo --out udpin:client`: flyer -> MAVProxy -> echo -> MAVProxy -> flyer).
 Each back to back and paced at 30 Hz (the CPU idles between exchanges, as at 30 Hz).
@@ -25,6 +28,7 @@ from pymavlink.dialects.v20 import ardupilotmega as mav
 
 from benchmarks.rig import ROOT, free_udp_port
 from benchmarks.stats import pct, runs
+from flyer.link import runtime
 from flyer.link.mavlink import MavlinkEndpoint
 from flyer.link.url import parse_link_url
 
@@ -68,7 +72,12 @@ def floor_rtts(port: int, n: int, pace_hz: float | None) -> tuple[list[float], i
     return out, lost
 
 
-async def _flyer_rtts(port: int, n: int, pace_hz: float | None) -> tuple[list[float], int]:
+class _BaselineEndpoint(MavlinkEndpoint):
+    FAST_CODEC = False
+
+
+async def _flyer_rtts(port: int, n: int, pace_hz: float | None,
+                      baseline: bool = False) -> tuple[list[float], int]:  # fmt: skip
     loop = asyncio.get_running_loop()
     waiting: dict[int, tuple[float, asyncio.Future[float]]] = {}
 
@@ -78,8 +87,9 @@ async def _flyer_rtts(port: int, n: int, pace_hz: float | None) -> tuple[list[fl
             if entry is not None and not entry[1].done():
                 entry[1].set_result(time.perf_counter() - entry[0])
 
-    ep = MavlinkEndpoint(parse_link_url(f"udpout:127.0.0.1:{port}"), source_system=SOURCE_SYSTEM,
-                         source_component=190, on_message=on_message, name="bench")  # fmt: skip
+    cls = _BaselineEndpoint if baseline else MavlinkEndpoint
+    ep = cls(parse_link_url(f"udpout:127.0.0.1:{port}"), source_system=SOURCE_SYSTEM,
+             source_component=190, on_message=on_message, name="bench")  # fmt: skip
     await ep.open()
     out: list[float] = []
     lost = 0
@@ -92,7 +102,8 @@ async def _flyer_rtts(port: int, n: int, pace_hz: float | None) -> tuple[list[fl
             fut: asyncio.Future[float] = loop.create_future()
             t0 = time.perf_counter()
             waiting[k] = (t0, fut)
-            ep.send(_encode(ep.mav, k))
+            # session.send_velocity's call (the fields of _encode)
+            ep.send_velocity_setpoint(k, 1, 1, 8, 1479, 8.44, 8.46, -1.05, 0.472)
             try:
                 rtt = await asyncio.wait_for(fut, TIMEOUT_S)
             except TimeoutError:
@@ -106,8 +117,10 @@ async def _flyer_rtts(port: int, n: int, pace_hz: float | None) -> tuple[list[fl
     return out, lost
 
 
-def flyer_rtts(port: int, n: int, pace_hz: float | None) -> tuple[list[float], int]:
-    return asyncio.run(_flyer_rtts(port, n, pace_hz))
+def flyer_rtts(port: int, n: int, pace_hz: float | None,
+               baseline: bool = False) -> tuple[list[float], int]:  # fmt: skip
+    loop = "asyncio" if baseline else None  # None: uvloop, as flyer run
+    return runtime.run(lambda: _flyer_rtts(port, n, pace_hz, baseline), loop)
 
 
 async def _probe(port: int, timeout_s: float) -> bool:
@@ -202,7 +215,7 @@ def measure(rounds: int, n_b2b: int, n_paced: int, *, use_mavproxy: bool = True,
     proxy = _MavProxy(echo.port, mavproxy_start_s) if use_mavproxy else None
     try:
         per_round: list[dict[str, Any]] = []
-        lost = {"floor": 0, "flyer": 0, "mavproxy": 0}
+        lost = {"floor": 0, "flyer": 0, "flyer_baseline": 0, "mavproxy": 0}
         for _ in range(rounds):
             r: dict[str, Any] = {}
             for pacing, n, hz in (("b2b", n_b2b, None), ("30hz", n_paced, 30.0)):
@@ -210,6 +223,9 @@ def measure(rounds: int, n_b2b: int, n_paced: int, *, use_mavproxy: bool = True,
                 r[f"floor_{pacing}"], lost["floor"] = _series(got), lost["floor"] + lf
                 got, lf = flyer_rtts(echo.port, n, hz)
                 r[f"flyer_{pacing}"], lost["flyer"] = _series(got), lost["flyer"] + lf
+                got, lf = flyer_rtts(echo.port, n, hz, baseline=True)
+                r[f"flyer_baseline_{pacing}"] = _series(got)
+                lost["flyer_baseline"] += lf
                 if proxy is not None and proxy.available:
                     got, lf = flyer_rtts(proxy.port, n, hz)
                     r[f"mavproxy_{pacing}"] = _series(got)
@@ -222,7 +238,7 @@ def measure(rounds: int, n_b2b: int, n_paced: int, *, use_mavproxy: bool = True,
 
     figures: dict[str, Any] = {}
     for pacing in ("b2b", "30hz"):
-        for path in ("floor", "flyer", "mavproxy"):
+        for path in ("floor", "flyer", "flyer_baseline", "mavproxy"):
             for stat in ("median_us", "p99_us"):
                 key = f"{path}_{pacing}"
                 figures[f"rtt_{path}_{pacing}_{stat}"] = runs(
@@ -232,6 +248,9 @@ def measure(rounds: int, n_b2b: int, n_paced: int, *, use_mavproxy: bool = True,
             s = f"{stat}_us"
             figures[f"ratio_flyer_over_floor_{pacing}_{stat}"] = runs(
                 [r[f"flyer_{pacing}"][s] / r[f"floor_{pacing}"][s] for r in per_round], 2
+            )
+            figures[f"ratio_flyer_baseline_over_floor_{pacing}_{stat}"] = runs(
+                [r[f"flyer_baseline_{pacing}"][s] / r[f"floor_{pacing}"][s] for r in per_round], 2
             )
             figures[f"ratio_mavproxy_over_flyer_{pacing}_{stat}"] = runs(
                 [r[f"mavproxy_{pacing}"][s] / r[f"flyer_{pacing}"][s]

@@ -17,7 +17,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from benchmarks import codec, roundtrip, tick
+from benchmarks import codec, compare, roundtrip, tick
 from benchmarks.machine import machine_info
 
 DEFAULT_OUT = Path(__file__).resolve().parent / "results.json"
@@ -36,13 +36,19 @@ class Sizes:
     rt_paced: int
     codec_rounds: int
     codec_n: int
+    compare_rounds: int  # benchmarks.compare: every setup once per round
+    compare_windows: int
+    compare_window_s: float
 
 
 SIZES = {
-    # 60 s at 30 Hz and at 250 Hz (6 windows of 10 s), ~10 s per headroom rate.
-    "full": Sizes(6, 10.0, (30, 60, 120, 250, 500), 3, 3.5, True, 5, 1000, 150, 5, 20000),
-    "quick": Sizes(3, 5.0, (30, 60, 120, 250, 500), 2, 2.5, True, 3, 400, 60, 3, 5000),
-    "smoke": Sizes(2, 0.6, (30, 250), 2, 0.6, False, 1, 30, 4, 1, 300),
+    # 60 s at 30 Hz and at 250 Hz (6 windows of 10 s), ~10 s per headroom rate;
+    # the comparison: 5 setups x 3 rounds x 2 windows of 10 s.
+    "full": Sizes(6, 10.0, (30, 60, 120, 250, 500), 3, 3.5, True, 5, 1000, 150, 5, 20000,
+                  3, 2, 10.0),
+    "quick": Sizes(3, 5.0, (30, 60, 120, 250, 500), 2, 2.5, True, 3, 400, 60, 3, 5000,
+                   2, 2, 5.0),
+    "smoke": Sizes(2, 0.6, (30, 250), 2, 0.6, False, 1, 30, 4, 1, 300, 1, 2, 0.6),
 }
 
 # design §7, beside each figure: (key, limit, "<" or "<=" or ">=" , what)
@@ -55,6 +61,12 @@ TARGETS: list[tuple[str, float, str]] = [
     ("cpu_30hz_pct", 3.0, "<"),
     ("rtt_flyer_30hz_median_us", 100.0, "<="),
     ("headroom_max_rate_hz", 250.0, ">="),
+    # issue 13: ratios within this run
+    ("ratio_cpu_30hz_new_over_baseline", 0.5, "<="),
+    ("ratio_own_work_p99_new_over_baseline", 0.5, "<="),
+    ("ratio_flyer_over_floor_30hz_median", 1.5, "<="),
+    ("ratio_mavproxy_over_flyer_b2b_median", 10.0, ">="),
+    ("ratio_mavproxy_over_flyer_30hz_median", 10.0, ">="),
 ]
 
 
@@ -89,6 +101,12 @@ def collect(sizes: Sizes, use_mavproxy: bool, log: Any) -> dict[str, Any]:
                          sizes.headroom_window_s, sizes.wait_steer)  # fmt: skip
     figures["headroom_max_rate_hz"] = _one(head["max_rate_hz"])
     details["headroom"] = head
+    log(f"baseline against the new path at 30 Hz: {len(compare.SETUPS)} setups x "
+        f"{sizes.compare_rounds} rounds x {sizes.compare_windows} x {sizes.compare_window_s:g} s")
+    cmp = compare.measure(sizes.compare_rounds, sizes.compare_windows, sizes.compare_window_s,
+                          sizes.wait_steer, log)  # fmt: skip
+    figures.update(cmp["figures"])
+    details["compare"] = {k: v for k, v in cmp.items() if k != "figures"}
     log("round trip: floor, flyer, MAVProxy ...")
     rt = roundtrip.measure(sizes.rt_rounds, sizes.rt_b2b, sizes.rt_paced,
                            use_mavproxy=use_mavproxy)  # fmt: skip

@@ -59,6 +59,12 @@ def summarise(out: dict[str, Any]) -> dict[str, Any]:
         "command_age_p50_ms": runs([_ms(w["age_s"], 50) for w in ws]),
         "command_age_p99_ms": runs([_ms(w["age_s"], 99) for w in ws]),
         "cpu_pct": runs([100.0 * w["cpu_s"] / w["wall_s"] for w in ws], 3),
+        "cpu_sys_pct": runs([100.0 * w.get("cpu_sys_s", math.nan) / w["wall_s"] for w in ws], 3),
+        "wakeups_per_s": runs([w.get("context_switches", math.nan) / w["wall_s"] for w in ws], 1),
+        "own_work_decide_p99_ms": runs([_ms(w.get("decide_s") or [], 99) for w in ws]),
+        "own_work_send_p99_ms": runs([_ms(w.get("send_s") or [], 99) for w in ws]),
+        "own_work_decide_p50_ms": runs([_ms(w.get("decide_s") or [], 50) for w in ws]),
+        "own_work_send_p50_ms": runs([_ms(w.get("send_s") or [], 50) for w in ws]),
         "overruns": sum(w["overruns"] for w in ws),
         "ticks": sum(len(w["lateness_s"]) for w in ws),
         "drift": drift,
@@ -66,11 +72,13 @@ def summarise(out: dict[str, Any]) -> dict[str, Any]:
         "start_to_measure_s": out.get("start_to_measure_s"),
         "devices": (out.get("summary") or {}).get("devices"),
         "fake_devices": out.get("devices"),
+        "setup": out.get("setup"),
     }
 
 
-def tick_run(rate_hz: float, windows: int, window_s: float, wait_steer: bool) -> dict[str, Any]:
-    return summarise(run_flyer(rate_hz, windows, window_s, wait_steer=wait_steer))
+def tick_run(rate_hz: float, windows: int, window_s: float, wait_steer: bool,
+             setup: tuple[str, ...] = ()) -> dict[str, Any]:  # fmt: skip
+    return summarise(run_flyer(rate_hz, windows, window_s, wait_steer=wait_steer, setup=setup))
 
 
 def headroom(known: dict[float, dict[str, Any]], rates: list[float], windows: int,

@@ -13,14 +13,18 @@ anyone reads it or not. flyer reads a handful of the vehicle's messages; the rec
   signature with pymavlink's own `check_signature` and the same accept rules and
   counters as its `decode`.
 - Every valid frame becomes a `LazyMessage`: its header (type, ids, seq) and raw bytes
-  at once; its fields decoded into pymavlink's own message object on the first read of
-  any other attribute. A message nobody reads costs one small object.
+  at once; its fields unpacked on the first read of one (then plain attributes), and
+  pymavlink's own message object built only for anything else (`to_dict`, `str`, ...).
+  A message nobody reads costs one small object.
 
 tests/link/test_frames.py checks both against pymavlink's parser on random streams.
 """
 
 from __future__ import annotations
 
+import functools
+import operator
+from collections.abc import Callable
 from typing import Any
 
 from pymavlink.dialects.v20 import ardupilotmega as mavlink2
@@ -31,12 +35,16 @@ MAGIC_V1 = 0xFE
 MAGIC_V2 = 0xFD
 IFLAG_SIGNED = 0x01
 _MAP = mavlink2.mavlink_map
+# messages with text fields: pymavlink's constructor turns those into str (and keeps the
+# raw bytes), so their fields are taken from its own object
+_WITH_TEXT = frozenset(c for c in _MAP.values() if "char" in c.fieldtypes)
 
 
 class LazyMessage:
     """A checked MAVLink packet; reads like pymavlink's message, decodes on first use."""
 
-    __slots__ = ("_cls", "_frame", "_link_id", "_msg", "_signed")
+    # the fields go into __dict__ once unpacked, so later reads are plain attributes
+    __slots__ = ("__dict__", "_cls", "_frame", "_link_id", "_msg", "_signed")
 
     def __init__(self, cls: type[mavlink2.MAVLink_message], frame: bytes, signed: bool) -> None:
         self._cls = cls
@@ -84,6 +92,16 @@ class LazyMessage:
     def __getattr__(self, name: str) -> Any:
         if name.startswith("__"):
             raise AttributeError(name)
+        fields = self.__dict__
+        if not fields:  # the first read of anything not in the header: unpack the fields
+            cls = self._cls
+            if cls in _WITH_TEXT:
+                msg = self.decoded()
+                fields.update((n, getattr(msg, n)) for n in cls.fieldnames)
+            else:
+                fields.update(zip(cls.fieldnames, decode_fields(cls, self._frame), strict=True))
+            if name in fields:
+                return fields[name]
         return getattr(self.decoded(), name)
 
     def __str__(self) -> str:
@@ -103,10 +121,17 @@ class LazyMessage:
         return self.decoded()[key]
 
 
-def decode_payload(
-    cls: type[mavlink2.MAVLink_message], frame: bytes, signed: bool
-) -> mavlink2.MAVLink_message:
-    """The fields of a checked frame, as pymavlink's `MAVLink.decode` builds them."""
+@functools.cache
+def _flat_getter(cls: type[mavlink2.MAVLink_message]) -> Callable[[tuple[Any, ...]], Any] | None:
+    """For a message without arrays or text: the wire tuple -> fields in fieldnames order."""
+    if any(n != 1 for n in cls.lengths) or "char" in cls.fieldtypes or len(cls.orders) < 2:
+        return None  # (itemgetter of one index returns a value, not a tuple)
+    return operator.itemgetter(*cls.orders)
+
+
+def decode_fields(cls: type[mavlink2.MAVLink_message], frame: bytes) -> list[Any]:
+    """The field values of a checked frame in `cls.fieldnames` order, as pymavlink's
+    `MAVLink.decode` makes them (zero-padded payload, arrays as lists, strings stripped)."""
     v2 = frame[0] == MAGIC_V2
     hlen = 10 if v2 else 6
     sig_len = SIGNATURE_LEN if v2 and frame[2] & IFLAG_SIGNED else 0
@@ -116,6 +141,9 @@ def decode_payload(
     if len(payload) < csize:
         payload += bytes(csize - len(payload))  # MAVLink 2 trims trailing zeros
     t = unpacker.unpack(payload[:csize])
+    flat = _flat_getter(cls)
+    if flat is not None:  # no arrays, no text: one C call puts the wire order right
+        return list(flat(t))
     orders, lengths = cls.orders, cls.lengths
     if sum(lengths) == len(lengths):
         fields: list[Any] = [t[o] for o in orders]
@@ -129,7 +157,16 @@ def decode_payload(
     for i, value in enumerate(fields):
         if isinstance(value, bytes):
             fields[i] = value.rstrip(b"\x00")
-    msg = cls(*fields)
+    return fields
+
+
+def decode_payload(
+    cls: type[mavlink2.MAVLink_message], frame: bytes, signed: bool
+) -> mavlink2.MAVLink_message:
+    """pymavlink's message object for a checked frame, as its `MAVLink.decode` builds it."""
+    v2 = frame[0] == MAGIC_V2
+    sig_len = SIGNATURE_LEN if v2 and frame[2] & IFLAG_SIGNED else 0
+    msg = cls(*decode_fields(cls, frame))
     msg._signed = signed
     if signed:
         msg._link_id = frame[-13]

@@ -19,13 +19,24 @@ FIGURES = [
     "compute_own_work_p50_ms", "compute_own_work_p99_ms", "compute_tick_to_write_p99_ms",
     "compute_tick_work_p99_ms", "compute_command_age_p50_ms", "compute_command_age_p99_ms",
     "headroom_max_rate_hz",
-    *(f"rtt_{path}_{pace}_{s}" for path in ("floor", "flyer", "mavproxy")
+    *(f"rtt_{path}_{pace}_{s}" for path in ("floor", "flyer", "flyer_baseline", "mavproxy")
       for pace in ("b2b", "30hz") for s in ("median_us", "p99_us")),
-    *(f"ratio_{r}_{pace}_{s}" for r in ("flyer_over_floor", "mavproxy_over_flyer")
+    *(f"ratio_{r}_{pace}_{s}" for r in ("flyer_over_floor", "flyer_baseline_over_floor",
+                                        "mavproxy_over_flyer")
       for pace in ("b2b", "30hz") for s in ("median", "p99")),
+    # issue 13: the baseline (asyncio + pymavlink's pack) against the new path, one run
+    *(f"compare_{setup}_{m}" for setup in ("baseline", "uvloop_only", "fastpath_only", "new",
+                                           "new_realtime")
+      for m in ("cpu_30hz_pct", "own_work_p99_ms", "own_work_p50_ms", "jitter_p99_30hz_ms",
+                "tick_to_write_p99_ms")),
+    *(f"ratio_{m}_{setup}_over_baseline" for m in ("cpu_30hz", "own_work_p99")
+      for setup in ("new", "uvloop_only", "fastpath_only")),
+    "ratio_jitter_p99_30hz_realtime_over_without", "realtime_granted",
     "codec_encode_flyer_msgs_per_s", "codec_encode_pymavlink_msgs_per_s",
     "codec_decode_flyer_msgs_per_s", "codec_decode_pymavlink_msgs_per_s",
     "ratio_codec_encode_flyer_over_pymavlink", "ratio_codec_decode_flyer_over_pymavlink",
+    "codec_encode_flyer_baseline_msgs_per_s", "codec_decode_flyer_read_msgs_per_s",
+    "codec_decode_flyer_baseline_msgs_per_s", "ratio_codec_decode_flyer_read_over_pymavlink",
 ]
 
 
@@ -37,7 +48,7 @@ def test_bench_smoke_writes_every_figure(tmp_path):
     out = tmp_path / "bench.json"
     proc = subprocess.run(
         [sys.executable, "-m", "benchmarks", "--smoke", "--out", str(out)],
-        cwd=ROOT, capture_output=True, text=True, timeout=180,
+        cwd=ROOT, capture_output=True, text=True, timeout=300,
     )
     assert proc.returncode == 0, proc.stderr[-2000:]
     result = json.loads(out.read_text())
@@ -64,6 +75,17 @@ def test_bench_smoke_writes_every_figure(tmp_path):
     assert result["details"]["tick_30hz"]["ticks"] > 0
     assert figures["codec_decode_flyer_msgs_per_s"]["median"] > 0
     assert result["details"]["roundtrip"]["lost"]["flyer"] == 0
+    assert result["details"]["roundtrip"]["lost"]["flyer_baseline"] == 0
+    # each setup of the comparison really ran as asked (its process says how it ran)
+    ran = result["details"]["compare"]["setups_ran"]
+    setups = {name: fig["setup"] for name, fig in ran.items()}
+    assert setups["baseline"]["loop"] == "asyncio" and setups["baseline"]["codec"] == "pymavlink"
+    assert setups["new"]["loop"] == "uvloop" and setups["new"]["codec"] == "fast"
+    assert setups["uvloop_only"]["loop"] == "uvloop"
+    assert setups["fastpath_only"]["codec"] == "fast"
+    assert setups["new_realtime"]["realtime_detail"] != "not asked"
+    for key in ("ratio_cpu_30hz_new_over_baseline", "ratio_own_work_p99_new_over_baseline"):
+        assert key in result["targets"] and key in proc.stdout
     for key in ("tick_30hz_jitter_p99_ms", "compute_own_work_p99_ms", "cpu_30hz_pct"):
         assert key in result["targets"] and result["targets"][key]["target"]
         assert key in proc.stdout  # the table on the terminal

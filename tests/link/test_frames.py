@@ -173,5 +173,7 @@ def test_a_message_nobody_reads_is_never_decoded_but_keeps_its_bytes():
     assert isinstance(msg, LazyMessage)
     assert msg.get_type() == "GPS_RAW_INT" and msg.get_srcSystem() == 1
     assert msg.get_msgbuf() == frame  # what the tlog and the GCS get
-    assert msg._msg is None  # not decoded: nobody read a field
-    assert msg.lat == 465191000 and msg._msg is not None
+    assert not msg.__dict__ and msg._msg is None  # not decoded: nobody read a field
+    assert msg.lat == 465191000 and msg.satellites_visible == 10  # unpacked on first read
+    assert msg._msg is None  # the fields alone: no pymavlink object yet
+    assert msg.to_dict()["lat"] == 465191000 and msg._msg is not None  # built on demand
