@@ -40,8 +40,26 @@ def loop_factory(name: str | None) -> tuple[Callable[[], asyncio.AbstractEventLo
                     "uvloop is not installed here (Linux and macOS only); use --loop asyncio"
                 ) from None
         else:
-            return uvloop.new_event_loop, "uvloop"
+            return _uvloop_class(uvloop.Loop), "uvloop"
     return asyncio.new_event_loop, "asyncio"
+
+
+def _uvloop_class(base: type[asyncio.AbstractEventLoop]) -> type[asyncio.AbstractEventLoop]:
+    class Loop(base):  # type: ignore[valid-type,misc]
+        """uvloop, with asyncio's errors where uvloop wraps them: a UDP bind that fails
+        raises "could not bind to local_addr" with the OS error only as its cause;
+        flyer's one-line messages want the OS's reason ("Address already in use")."""
+
+        async def create_datagram_endpoint(self, *args: Any, **kwargs: Any) -> Any:
+            try:
+                return await super().create_datagram_endpoint(*args, **kwargs)
+            except OSError as exc:
+                inner = exc.__cause__ or exc.__context__
+                if exc.errno is None and isinstance(inner, OSError) and inner.errno:
+                    raise inner from None
+                raise
+
+    return Loop
 
 
 def run(main: Callable[[], Coroutine[Any, Any, Any]], loop: str | None = None) -> Any:

@@ -16,12 +16,13 @@ ROOT = Path(__file__).resolve().parents[2]
 
 
 def test_uvloop_is_the_default_and_asyncio_a_choice():
-    async def loop_type() -> str:
-        return type(asyncio.get_running_loop()).__module__
+    import uvloop
 
-    assert runtime.run(loop_type).startswith("uvloop")
-    assert runtime.run(loop_type, "uvloop").startswith("uvloop")
-    assert runtime.run(loop_type, "asyncio").startswith("asyncio")
+    async def on_uvloop() -> bool:
+        return isinstance(asyncio.get_running_loop(), uvloop.Loop)
+
+    assert runtime.run(on_uvloop) and runtime.run(on_uvloop, "uvloop")
+    assert not runtime.run(on_uvloop, "asyncio")
     with pytest.raises(runtime.LoopUnavailable, match="unknown loop"):
         runtime.loop_factory("trio")
 
@@ -69,3 +70,24 @@ def test_flyer_run_says_its_loop_and_once_whether_it_got_realtime(tmp_path):
                           "--loop", "tokio"], cwd=ROOT, capture_output=True, text=True,
                          timeout=60)  # fmt: skip
     assert bad.returncode == 2 and "Traceback" not in bad.stderr
+
+
+def test_a_udp_port_in_use_says_why_on_uvloop_as_on_asyncio():
+    import socket
+
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as taken:
+        taken.bind(("127.0.0.1", 0))
+        port = taken.getsockname()[1]
+
+        async def bind() -> OSError:
+            loop = asyncio.get_running_loop()
+            try:
+                await loop.create_datagram_endpoint(asyncio.DatagramProtocol,
+                                                    local_addr=("127.0.0.1", port))
+            except OSError as exc:
+                return exc
+            raise AssertionError("bound a port in use")
+
+        for name in runtime.LOOPS:
+            exc = runtime.run(bind, name)
+            assert exc.errno == errno.EADDRINUSE and exc.strerror, (name, exc)
