@@ -283,11 +283,9 @@ class MavlinkEndpoint:
         if write is None:
             self.stats.send_dropped += 1
             return False
-        transport = self._transport
-        if (
-            isinstance(transport, asyncio.WriteTransport)
-            and transport.get_write_buffer_size() > self._max_backlog_bytes
-        ):
+        # By method, not by class: uvloop's transports are not asyncio.WriteTransport.
+        backlog = getattr(self._transport, "get_write_buffer_size", None)
+        if backlog is not None and backlog() > self._max_backlog_bytes:
             self.stats.send_backlogged += 1
             return False
         try:

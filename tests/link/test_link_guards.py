@@ -60,3 +60,10 @@ async def test_a_stalled_tcp_link_drops_setpoints_instead_of_queueing_them():
         server.close()
         await ep.close()
         await asyncio.sleep(0)
+
+
+def test_a_stalled_tcp_link_drops_setpoints_on_uvloop_too():
+    # uvloop's transports are not asyncio.WriteTransport: the guard must not rely on it
+    from flyer.link import runtime
+
+    runtime.run(test_a_stalled_tcp_link_drops_setpoints_instead_of_queueing_them, "uvloop")
