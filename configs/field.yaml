@@ -30,6 +30,7 @@ vehicle:
   # (4.5 kB/s) overflows it, 10 Hz (1.5 kB/s) fits. Setpoints at 30 Hz are 1.6 kB/s up.
   telemetry_hz: 10
   telemetry_timeout_s: 1     # no telemetry for 1 s: platform eases to neutral, fan stops
+  max_range_m: 10000         # telemetry farther than this from home (m) is rejected as nonsense
   auto_takeoff:
     enabled: false           # NEVER in the field: the safety pilot takes off and picks GUIDED
 
@@ -100,7 +101,12 @@ safety:
   max_climb_mps: 4
   max_descent_mps: 3
   max_yaw_rate_dps: 60
+  vertical_accel_mps2: 1     # braking the envelope counts on: ArduCopter WPNAV_ACCEL_Z (m/s^2)
+  horizontal_accel_mps2: 2.5 # ... and WPNAV_ACCEL (m/s^2); never more than the vehicle's
+  stop_reaction_s: 1         # time before the vehicle brakes: telemetry age, a tick, its lag (s)
+  floor_margin_m: 2          # a dive is braked to stop at most this far under the floor (m)
   input_hover_s: 3           # no paddle sample for 3 s: hover
+  blind_hover_s: 3           # no fresh position or altitude this long while flying: hover (s)
   kill_key: k                # on flyer's terminal: hover now (kill -USR1 too; -USR2 releases)
   # signing_key_file: /home/pilot/.flyer/signing.key   # 32 bytes, as given to SETUP_SIGNING
 

@@ -14,6 +14,7 @@ vehicle:
   heartbeat_hz: 1            # our GCS heartbeat (Hz)
   telemetry_hz: 30           # rate asked for ATTITUDE, LOCAL_POSITION_NED, ... (Hz)
   telemetry_timeout_s: 1     # no telemetry for this long (s): platform to neutral, fan off
+  max_range_m: 10000         # telemetry farther than this from home (m) is rejected as nonsense
   auto_takeoff:
     enabled: true            # simulation only: flyer sets GUIDED, arms and takes off itself
     altitude_m: 22           # takeoff height above home (m), just above the floor
@@ -108,7 +109,12 @@ safety:
   max_climb_mps: 6
   max_descent_mps: 4
   max_yaw_rate_dps: 90
+  vertical_accel_mps2: 1     # braking the envelope counts on: ArduCopter WPNAV_ACCEL_Z (m/s^2)
+  horizontal_accel_mps2: 2.5 # ... and WPNAV_ACCEL (m/s^2); never more than the vehicle's
+  stop_reaction_s: 1         # time before the vehicle brakes: telemetry age, a tick, its lag (s)
+  floor_margin_m: 2          # a dive is braked to stop at most this far under the floor (m)
   input_hover_s: 3           # no paddle sample this long: hover (s)
+  blind_hover_s: 3           # no fresh position or altitude this long while flying: hover (s)
   kill_key: k                # key on flyer's terminal: hover now (also SIGUSR1)
   signing_key_file: null     # MAVLink 2 signing secret file; null: unsigned
 

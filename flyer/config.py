@@ -91,6 +91,8 @@ class VehicleConfig(_Model):
     heartbeat_hz: float = Field(1.0, gt=0, le=10)
     telemetry_hz: float = Field(30.0, gt=0, le=500)
     telemetry_timeout_s: float = Field(1.0, gt=0)
+    # plausibility: telemetry farther than this from home (m) is nonsense, rejected
+    max_range_m: float = Field(10_000.0, gt=0, le=1_000_000)
     auto_takeoff: AutoTakeoff = Field(default_factory=AutoTakeoff)
 
 
@@ -271,8 +273,17 @@ class SafetyConfig(_Model):
     max_climb_mps: float = Field(6.0, gt=0, le=20)
     max_descent_mps: float = Field(4.0, gt=0, le=20)
     max_yaw_rate_dps: float = Field(90.0, gt=0, le=720)
+    # what the envelope counts on to stop at the ceiling, the fence and under the floor:
+    # the vehicle's braking (ArduCopter's WPNAV_ACCEL_Z 100 and WPNAV_ACCEL 250 cm/s/s
+    # by default; never more than the vehicle's) and the time before it brakes (telemetry
+    # age, a tick, the vehicle's own response)
+    vertical_accel_mps2: float = Field(1.0, gt=0, le=20)
+    horizontal_accel_mps2: float = Field(2.5, gt=0, le=20)
+    stop_reaction_s: float = Field(1.0, ge=0, le=5)
+    floor_margin_m: float = Field(2.0, ge=0, le=100)  # a dive stops at most this under the floor
     # failsafes
     input_hover_s: float = Field(3.0, gt=0, le=60)  # no paddles this long: hover
+    blind_hover_s: float = Field(3.0, gt=0, le=60)  # no position or altitude this long: hover
     kill_key: str = Field("k", min_length=1, max_length=1)  # terminal key: hover now
     signing_key_file: str | None = None  # MAVLink 2 signing secret (32 bytes)
 

@@ -11,12 +11,11 @@ from __future__ import annotations
 
 import asyncio
 import contextlib
-import enum
 import gc
 import math
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 from typing import Any
 
 import structlog
@@ -24,6 +23,7 @@ from pymavlink.dialects.v20 import ardupilotmega as mav
 
 from flyer.clock import sleep_until
 from flyer.config import Config
+from flyer.control.tick import Controller, Phase, TickInputs, decide_phase
 from flyer.devices.gimbal import GimbalOutput, make_gimbal_output
 from flyer.devices.platform import PlatformOutput
 from flyer.devices.simulated import SimulatedRig, make_simulated_rig
@@ -42,13 +42,9 @@ from flyer.latest import Latest
 from flyer.link.signing import enable_signing, load_signing_key
 from flyer.link.url import LinkUrl, parse_link_url
 from flyer.mapping.feedback import PlatformFeedback
-from flyer.mapping.fixed_wing import fixed_wing_velocity
-from flyer.mapping.hands import make_hands_mapping
 from flyer.messages import FeedbackFrame, HeadPose, PaddleSample, VehicleState, VelocityCommand
 from flyer.records.gcs import GcsForwarder
 from flyer.records.writer import FlightRecorder, open_recorder
-from flyer.safety.envelope import Fence, limit_command, shape_command
-from flyer.safety.failsafe import Action, FailsafeInputs, Failsafes
 from flyer.safety.kill_switch import RECENTRE_KEY, RELEASE_KEY, watch_terminal_keys
 from flyer.vehicle.session import RESULT_NAMES, VehicleSession
 
@@ -66,17 +62,9 @@ FAILSAFE_ACTIONS = {
     "telemetry_lost": "platform to neutral, fan off; setpoints keep streaming",
     "kill_switch": "hover",
     "geofence": "hover: beyond the fence",
+    "blind": "hover: no fresh position or altitude from the vehicle",
     "left_guided": "stopped steering: the safety pilot has the vehicle",
 }
-
-
-class Phase(enum.StrEnum):
-    WAITING = "waiting"  # no vehicle heartbeat yet: nobody to send to
-    HOLD = "hold"  # not GUIDED or on the ground: zero-velocity setpoints, not steering
-    TAKEOFF = "takeoff"  # takeoff sent or accepted, still on the ground: no setpoint at all
-    CLIMB = "climb-out"  # airborne below the takeoff altitude: climbing, pilot steers heading
-    STEER = "steer"  # GUIDED and flying: the person's command
-    STOPPING = "stopping"  # shutting down: zero-velocity setpoints, then close
 
 
 HEARTBEAT_WAIT_S = 2.5  # an accepted mode change or arming shows within a heartbeat or two
@@ -148,7 +136,9 @@ class Daemon:
         self.phase = Phase.WAITING
         self.takeoff = TakeoffState()
         self.flight = FlightStats()
-        self.hands = make_hands_mapping(cfg.controller)
+        self.controller = Controller(cfg)  # the tick's decision: pure (flyer/control)
+        self.hands = self.controller.hands
+        self.failsafes = self.controller.failsafes
         self.platform = PlatformFeedback(cfg.feedback.platform, cfg.feedback.fan)
         self.ticks = 0
         self.tick_overruns = 0
@@ -160,13 +150,7 @@ class Daemon:
         self.first_command_s = math.nan
         self._stopping = False
         self.kill = False  # operator kill switch: hover while set
-        self._fence = Fence.INSIDE
         self._left_guided = False
-        self.failsafes = Failsafes(
-            input_max_age_s=cfg.inputs.paddles.max_age_s,
-            input_hover_s=cfg.safety.input_hover_s,
-            telemetry_timeout_s=cfg.vehicle.telemetry_timeout_s,
-        )
         self._status_commands = 0
         self._status_t_s = 0.0
 
@@ -283,19 +267,16 @@ class Daemon:
     def _decide_phase(self) -> Phase:
         s = self.session
         assert s is not None
-        if not s.first_heartbeat.is_set():
-            return Phase.WAITING
-        if self._stopping:
-            return Phase.STOPPING
-        if self.cfg.vehicle.auto_takeoff.enabled and not self.takeoff.done:
-            if self.takeoff.sent and s.in_guided and s.armed:
-                if s.landed:
-                    return Phase.TAKEOFF
-                return Phase.CLIMB
-            return Phase.HOLD
-        if s.in_guided and s.armed and not s.landed:
-            return Phase.STEER
-        return Phase.HOLD
+        return decide_phase(
+            heartbeat_seen=s.first_heartbeat.is_set(),
+            stopping=self._stopping,
+            auto_takeoff=self.cfg.vehicle.auto_takeoff.enabled,
+            takeoff_sent=self.takeoff.sent,
+            takeoff_done=self.takeoff.done,
+            in_guided=s.in_guided,
+            armed=s.armed,
+            landed=s.landed,
+        )
 
     def _enter(self, phase: Phase) -> None:
         old, self.phase = self.phase, phase
@@ -314,8 +295,6 @@ class Daemon:
             log.info("steering", mode=mode)
         else:
             log.info("phase", phase=str(phase), mode=mode)
-        if phase not in (Phase.STEER, Phase.CLIMB):
-            self.hands.reset()
 
     # -------------------------------------------------------------- tasks
     def _start_devices(self, tg: asyncio.TaskGroup) -> None:
@@ -349,74 +328,49 @@ class Daemon:
         return s is not None and s.telemetry_age_s(now_s) < self.cfg.vehicle.telemetry_timeout_s
 
     async def _control_loop(self) -> None:
-        """The tick: newest hands -> attitude -> velocity -> setpoint, on absolute deadlines."""
+        """The tick on absolute deadlines: gather the inputs, step the controller (pure),
+        write the command and the gimbal's; nothing else decides anything here."""
         s = self.session
         assert s is not None
-        c = self.cfg.controller
-        max_bank_rad, max_pitch_rad = math.radians(c.max_bank_deg), math.radians(c.max_pitch_deg)
-        climb_mps = self.cfg.vehicle.auto_takeoff.climb_rate_mps
-        takeoff_alt_m = self.cfg.vehicle.auto_takeoff.altitude_m
         max_age_s = self.cfg.inputs.paddles.max_age_s
         no_paddles = self.cfg.inputs.paddles.source == "none"
+        px4 = self.cfg.vehicle.autopilot == "px4"
         period_s = 1.0 / self.cfg.vehicle.rate_hz
         deadline = time.monotonic()
         last_s = deadline
+        controller = self.controller
         while True:
             now_s = time.monotonic()
             dt_s, last_s = now_s - last_s, now_s
             self._enter(self._decide_phase())
             phase = self.phase
-            action = self.failsafes.update(
-                FailsafeInputs(
+            out = controller.step(
+                TickInputs(
                     now_s=now_s,
+                    dt_s=dt_s,
+                    phase=phase,
+                    sample=self.paddles.fresh(now_s, max_age_s),
                     # no paddle source configured: hands level by design, not a loss
                     paddle_t_s=now_s if no_paddles else self.paddles.t_s,
-                    telemetry_t_s=s.telemetry_t_s,
+                    vehicle=s.state(),
                     kill=self.kill,
-                    fence_breach=self._fence == Fence.BREACH,
-                    steering=phase == Phase.STEER,
                     left_guided=self._left_guided,
+                    # ArduPilot obeys setpoints in GUIDED's sub-modes too (AVOID_ADSB,
+                    # FOLLOW...): outside GUIDED a hold would override them. PX4 needs
+                    # the stream before it accepts OFFBOARD.
+                    holds_allowed=s.in_guided or px4,
                 )
             )
             self._left_guided = False
             self._report_failsafes()
-            # Every setpoint comes from this tick's inputs or from a failsafe.
-            sample = self.paddles.fresh(now_s, max_age_s) if action == Action.FLY else None
-            if action != Action.FLY:
-                # Level means level: in angular-velocity mode hands at rest would HOLD
-                # the last bank and dive, so forget the integrated attitude.
-                self.hands.reset()
-            ref = self.hands.update(sample, now_s, dt_s)
-            if sample is not None:
-                self._record("input", sample)  # input, reference: thinned to 10 Hz
-            self._record("reference", ref)
-            cmd = fixed_wing_velocity(
-                ref.roll_rad, ref.pitch_rad, c.speed_mps, c.yaw_gain,
-                max_bank_rad, max_pitch_rad, now_s,
-            )  # fmt: skip
-            shaped = shape_command(
-                cmd, s.north_m, s.east_m, s.relative_alt_m, s.yaw_rad, self.cfg.safety
-            )
-            self._fence = shaped.fence
-            cmd = shaped.cmd
-            if action == Action.HOVER:  # wins over the climb-out too
-                cmd = VelocityCommand(0.0, 0.0, 0.0, 0.0, now_s)
-            elif phase == Phase.CLIMB:
-                # Near the ground the horizontal speed grows with height (full speed at the
-                # takeoff altitude), and the climb obeys the same limits as any command.
-                share = min(1.0, max(0.0, s.relative_alt_m / takeoff_alt_m))
-                climb = replace(cmd, vx_mps=cmd.vx_mps * share, vy_mps=cmd.vy_mps * share,
-                                vz_up_mps=climb_mps)  # fmt: skip
-                cmd = limit_command(climb, self.cfg.safety)[0]
-            if phase == Phase.STEER:
-                self._send(cmd, sample)
-            elif phase == Phase.CLIMB:
-                self._send(cmd, sample)
-                if s.relative_alt_m >= self.cfg.vehicle.auto_takeoff.altitude_m - 1.0:
-                    self.takeoff.done = True
-                    log.info("takeoff complete", alt_m=round(s.relative_alt_m, 1))
-            elif phase in (Phase.HOLD, Phase.STOPPING):
-                self._send(VelocityCommand(0.0, 0.0, 0.0, 0.0, now_s))
+            if out.sample is not None:
+                self._record("input", out.sample)  # input, reference: thinned to 10 Hz
+            self._record("reference", out.reference)
+            if out.command is not None:
+                self._send(out.command, out.sample if out.person else None)
+            if out.climb_done and not self.takeoff.done:
+                self.takeoff.done = True
+                log.info("takeoff complete", alt_m=round(s.relative_alt_m, 1))
             if self.gimbal_out is not None and phase != Phase.WAITING:
                 # After the setpoint: the camera on the newest command, plus the head.
                 head = self.head.fresh(now_s, self.cfg.inputs.head.max_age_s)
@@ -642,6 +596,8 @@ class Daemon:
             **self.flight.as_dict(),
             "controller_mode": self.cfg.controller.mode,
             "failsafes": self.failsafes.summary(self.started_s, end_s),
+            # implausible telemetry, by message and reason (flyer/vehicle/plausibility.py)
+            "telemetry_rejected": s.gate.summary() if s else {},
             **(s.latency if s else LinkLatency()).summary(),  # rtt_ms, loss_pct, ...
             "flight_dir": str(self.recorder.folder) if self.recorder else None,
             "ticks": self.ticks,

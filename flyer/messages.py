@@ -9,6 +9,7 @@ MAVLink's BODY_NED is x forward, y right, z DOWN. Names say which (`vz_up_mps`,
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 
@@ -47,7 +48,8 @@ class VelocityCommand:
 
 @dataclass(frozen=True, slots=True)
 class VehicleState:
-    """What the vehicle last told us. NaN means "not reported yet"."""
+    """What the vehicle last told us. NaN means "not reported yet". North, east and down
+    are relative to home (HOME_POSITION), not to the EKF origin of LOCAL_POSITION_NED."""
 
     t_s: float
     heartbeat_t_s: float
@@ -67,6 +69,12 @@ class VehicleState:
     vd_mps: float
     relative_alt_m: float
     groundspeed_mps: float
+    # when each kind was last accepted (monotonic s; -inf: never): its age decides
+    # whether the floor, the fence and the feedback may use it
+    attitude_t_s: float = -math.inf
+    position_t_s: float = -math.inf  # north_m, east_m: relative to home
+    altitude_t_s: float = -math.inf  # relative_alt_m, down_m
+    velocity_t_s: float = -math.inf
 
 
 @dataclass(frozen=True, slots=True)

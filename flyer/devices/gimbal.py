@@ -23,7 +23,7 @@ import structlog
 from pymavlink.dialects.v20 import ardupilotmega as mav
 
 from flyer.config import Config, GimbalConfig
-from flyer.mapping.feedback import gimbal_base, gimbal_command
+from flyer.mapping.feedback import gimbal_base, gimbal_base_yaw, gimbal_command
 from flyer.mapping.hands import clamp_dt_s
 from flyer.messages import GimbalCommand, HeadPose, VelocityCommand
 from flyer.vehicle.session import RESULT_NAMES, VehicleSession
@@ -47,14 +47,22 @@ class GimbalAim:
     def __init__(self, cfg: GimbalConfig) -> None:
         self._cfg = cfg
         self._max_rate_rps = math.radians(cfg.max_rate_dps)
+        self._yaw_limit_rad = math.radians(cfg.yaw_limit_deg)
         self.pitch_rad = 0.0
         self.yaw_rad = 0.0
+        self.base_yaw_rad = 0.0  # the velocity vector's sideslip, kept continuous
 
     def target(
         self, cmd: VelocityCommand | None, head: HeadPose | None, now_s: float
     ) -> GimbalCommand:
         """The unslewed aim: velocity vector plus head, clipped to the range."""
-        base = gimbal_base(cmd.vx_mps, cmd.vy_mps, cmd.vz_up_mps) if cmd else (0.0, 0.0)
+        base = (0.0, 0.0)
+        if cmd is not None:
+            pitch = gimbal_base(cmd.vx_mps, cmd.vy_mps, cmd.vz_up_mps)[0]
+            self.base_yaw_rad = gimbal_base_yaw(
+                self.base_yaw_rad, cmd.vx_mps, cmd.vy_mps, self._yaw_limit_rad
+            )
+            base = (pitch, self.base_yaw_rad)
         head_pitch = head.pitch_rad if head is not None else 0.0
         head_yaw = head.yaw_rad if head is not None else 0.0
         return gimbal_command(base, head_pitch, head_yaw, self._cfg, now_s)

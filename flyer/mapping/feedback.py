@@ -109,6 +109,29 @@ def gimbal_base(vx_body_mps: float, vy_body_mps: float, vz_up_mps: float) -> tup
     return math.atan2(vz, math.hypot(vx, vy)), math.atan2(vy, vx)
 
 
+GIMBAL_MIN_SPEED_MPS = 1.0  # slower, the velocity's direction is noise: the aim holds
+
+
+def gimbal_base_yaw(
+    prev_rad: float, vx_body_mps: float, vy_body_mps: float, limit_rad: float,
+    min_speed_mps: float = GIMBAL_MIN_SPEED_MPS,
+) -> float:  # fmt: skip
+    """The base yaw, continuous: the sideslip `atan2(vy, vx)` while it is within the
+    gimbal's +-`limit_rad`; beyond (the velocity behind the nose, as when the fence pushes
+    the vehicle back) it stays at the limit on the side it was, instead of following the
+    sign of vy, which flips the camera from side to side as vy crosses zero. Held while
+    the horizontal speed is under `min_speed_mps` (a hover has no direction)."""
+    vx, vy = _finite_or_zero(vx_body_mps), _finite_or_zero(vy_body_mps)
+    prev = _finite_or_zero(prev_rad)
+    if math.hypot(vx, vy) < min_speed_mps:
+        return prev
+    yaw = math.atan2(vy, vx)
+    if abs(yaw) <= limit_rad:
+        return yaw
+    side = math.copysign(1.0, prev) if prev != 0.0 else math.copysign(1.0, yaw)
+    return side * limit_rad
+
+
 def _wrap_pi(angle_rad: float) -> float:
     return math.remainder(angle_rad, math.tau)
 

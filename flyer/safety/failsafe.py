@@ -10,6 +10,8 @@ Kinds (docs/safety.md has the whole table with recovery):
   telemetry_lost  no telemetry for telemetry_timeout_s       -> platform neutral, fan off
   kill_switch     operator key or SIGUSR1                    -> hover until released
   geofence        beyond the fence                           -> hover
+  blind           no fresh position or altitude for
+                  safety.blind_hover_s while flyer commands  -> hover (the vehicle's own hold)
   left_guided     vehicle left GUIDED while flyer steered    -> stop steering
 """
 
@@ -55,6 +57,11 @@ class FailsafeInputs:
     fence_breach: bool
     steering: bool  # GUIDED and flying: the failsafes that act on commands apply
     left_guided: bool  # this tick: the vehicle left GUIDED while flyer steered
+    # the newest accepted position and altitude (-inf: never): the floor and the fence
+    # cannot act without them
+    position_t_s: float = math.inf
+    altitude_t_s: float = math.inf
+    commanding: bool | None = None  # steering or climbing out; None: as `steering`
 
 
 @dataclass(slots=True)
@@ -64,6 +71,7 @@ class Failsafes:
     input_max_age_s: float
     input_hover_s: float
     telemetry_timeout_s: float
+    blind_hover_s: float = 3.0
     episodes: list[Episode] = field(default_factory=list)
     _open: dict[str, Episode] = field(default_factory=dict)
     started: list[Episode] = field(default_factory=list)  # since the last drain
@@ -103,12 +111,15 @@ class Failsafes:
         seen = math.isfinite(x.telemetry_t_s)
         self._set("telemetry_lost", seen and telemetry_age > self.telemetry_timeout_s, now)
         self._set("kill_switch", x.kill, now)
-        self._set("geofence", x.steering and x.fence_breach, now)
+        commanding = x.steering if x.commanding is None else x.commanding
+        self._set("geofence", commanding and x.fence_breach, now)
+        blind_age = now - min(x.position_t_s, x.altitude_t_s)
+        self._set("blind", commanding and not blind_age <= self.blind_hover_s, now)
         if x.left_guided:
             self._set("left_guided", True, now)
         elif x.steering:
             self._set("left_guided", False, now)
-        if x.kill or self.active("input_hover") or self.active("geofence"):
+        if x.kill or self.active("input_hover") or self.active("geofence") or self.active("blind"):
             return Action.HOVER
         if self.active("input_lost"):
             return Action.LEVEL

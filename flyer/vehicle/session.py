@@ -10,6 +10,7 @@ from __future__ import annotations
 import asyncio
 import math
 import time
+from collections import deque
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
@@ -21,6 +22,7 @@ from flyer.latency.monitor import LinkLatency, RadioStatus
 from flyer.link.mavlink import MavlinkEndpoint, MAVLinkMessage
 from flyer.link.url import LinkUrl
 from flyer.messages import VehicleState, VelocityCommand
+from flyer.vehicle.plausibility import TelemetryGate
 
 log = structlog.get_logger("flyer.vehicle")
 
@@ -47,10 +49,14 @@ TELEMETRY = (
 # (message, interval in microseconds): health at 2 Hz; the landed state at 10 Hz, since
 # the tick waits on it to resume setpoints once a takeoff has left the ground.
 SLOW_TELEMETRY = (
+    (mav.MAVLINK_MSG_ID_HOME_POSITION, 2_000_000.0),  # the fence's centre, set at arming
     (mav.MAVLINK_MSG_ID_SYS_STATUS, 500_000.0),
     (mav.MAVLINK_MSG_ID_EKF_STATUS_REPORT, 500_000.0),
     (mav.MAVLINK_MSG_ID_EXTENDED_SYS_STATE, 100_000.0),
 )
+# metres per 1e-7 degree of latitude (ArduPilot's LATLON_TO_M, AP_Common/Location.h)
+LATLON_TO_M = 0.011131884502145034
+MAX_TEXTS = 100  # distinct STATUSTEXTs logged; more are only counted
 RADIO_SYSID, RADIO_COMPID = 51, 68  # a SiK radio's own RADIO_STATUS
 NOT_AUTOPILOT_TYPES = frozenset({
     mav.MAV_TYPE_GCS, mav.MAV_TYPE_GIMBAL, mav.MAV_TYPE_CAMERA, mav.MAV_TYPE_ADSB,
@@ -71,6 +77,10 @@ RESULT_NAMES = {
 }
 
 
+def _valid_lat_lon(lat_e7: int, lon_e7: int) -> bool:
+    return -900_000_000 <= lat_e7 <= 900_000_000 and -1_800_000_000 <= lon_e7 <= 1_800_000_000
+
+
 @dataclass(slots=True)
 class SessionCounters:
     telemetry_messages: int = 0
@@ -78,7 +88,7 @@ class SessionCounters:
     commands_sent: int = 0  # velocity setpoints
     heartbeats_sent: int = 0
     vehicle_heartbeats: int = 0
-    statustexts: list[str] = field(default_factory=list)
+    statustexts: deque[str] = field(default_factory=lambda: deque(maxlen=1000))
 
 
 class VehicleSession:
@@ -127,6 +137,17 @@ class VehicleSession:
         self.vn_mps = self.ve_mps = self.vd_mps = nan
         self.relative_alt_m = nan
         self.groundspeed_mps = nan
+        # when each kind of telemetry was last accepted (-inf: never): the floor and the
+        # fence need a fresh position and altitude, not just any message (safety.md)
+        self.attitude_t_s = self.position_t_s = self.altitude_t_s = -math.inf
+        self.velocity_t_s = -math.inf
+        self.gate = TelemetryGate(max_range_m=cfg.max_range_m)
+        self._rejecting: set[str] = set()
+        # home (HOME_POSITION, else where the vehicle armed): north/east are relative to it
+        self._home_source: str | None = None
+        self._home_lat_e7 = self._home_lon_e7 = 0
+        self._lon_scale = 1.0
+        self._home_at_arming = False
         self._snapshot: VehicleState | None = None
 
     # ------------------------------------------------------------ derived state
@@ -181,6 +202,10 @@ class VehicleSession:
                 vd_mps=self.vd_mps,
                 relative_alt_m=self.relative_alt_m,
                 groundspeed_mps=self.groundspeed_mps,
+                attitude_t_s=self.attitude_t_s,
+                position_t_s=self.position_t_s,
+                altitude_t_s=self.altitude_t_s,
+                velocity_t_s=self.velocity_t_s,
             )
             self._snapshot = snap
         return snap
@@ -205,19 +230,28 @@ class VehicleSession:
             else:
                 self.counters.foreign_packets += 1
             return
-        self.latency.on_packet(sysid, msg.get_srcComponent(), msg.get_seq(), t_rx_s)
         self.counters.telemetry_messages += 1
+        if self._dispatch(msg, kind, t_rx_s):
+            return  # implausible: neither state nor link statistics believe it
+        comp = self.cfg.target_component
+        if not comp or msg.get_srcComponent() == comp:
+            # loss from the vehicle's own accepted packets: a gimbal's or a camera's
+            # sequence is its own, and junk's sequence numbers are not the vehicle's
+            self.latency.on_packet(sysid, msg.get_srcComponent(), msg.get_seq(), t_rx_s)
+
+    def _dispatch(self, msg: MAVLinkMessage, kind: str, t_rx_s: float) -> bool:
+        """Take what the vehicle's system says; True if a gate rejected it."""
         if kind == "TIMESYNC":
             if msg.tc1 != 0:  # an answer (tc1 = 0 is the vehicle's own probe)
                 self.latency.on_timesync_answer(msg.tc1, msg.ts1, round(t_rx_s * 1e9))
-            return
+            return False
         if kind == "HEARTBEAT":
             if msg.get_srcComponent() != self.cfg.target_component and self.cfg.target_component:
-                return  # a camera or gimbal's own heartbeat: not the autopilot
+                return False  # a camera or gimbal's own heartbeat: not the autopilot
             if msg.autopilot == mav.MAV_AUTOPILOT_INVALID or msg.type in NOT_AUTOPILOT_TYPES:
                 # a GCS, gimbal, camera or companion of the same system: its mode and
                 # armed flags are not the vehicle's (target_component 0 lets them in)
-                return
+                return False
             self.heartbeat_t_s = t_rx_s
             self.counters.vehicle_heartbeats += 1
             armed = bool(msg.base_mode & mav.MAV_MODE_FLAG_SAFETY_ARMED)
@@ -226,27 +260,42 @@ class VehicleSession:
                 self.custom_mode = msg.custom_mode
                 if armed != self.armed:
                     log.info("vehicle armed" if armed else "vehicle disarmed", mode=self.mode_name)
+                if armed and not self.armed and self._home_source != "HOME_POSITION":
+                    self._home_at_arming = True  # no HOME_POSITION yet: home is here
                 self.armed = armed
                 if old != self.mode_name:
                     log.info("vehicle mode", mode=self.mode_name, was=old)
             if not self.first_heartbeat.is_set():
                 self.first_heartbeat_t_s = t_rx_s
                 self.first_heartbeat.set()
-                log.info("vehicle heartbeat", system=sysid, mode=self.mode_name)
+                log.info("vehicle heartbeat", system=msg.get_srcSystem(), mode=self.mode_name)
         elif kind == "ATTITUDE":
+            if self._check(kind, self.gate.attitude(msg.roll, msg.pitch, msg.yaw, msg.yawspeed)):
+                return True
             self.roll_rad, self.pitch_rad, self.yaw_rad = msg.roll, msg.pitch, msg.yaw
             self.yaw_rate_rps = msg.yawspeed
-            self.telemetry_t_s = t_rx_s
+            self.attitude_t_s = self.telemetry_t_s = t_rx_s
         elif kind == "LOCAL_POSITION_NED":
-            self.north_m, self.east_m, self.down_m = msg.x, msg.y, msg.z
+            # Relative to the EKF origin (ArduPilot sets it at the first GPS fix), not home:
+            # only its velocity is used; the position comes from GLOBAL_POSITION_INT.
+            if self._check(kind, self.gate.velocity(kind, msg.vx, msg.vy, msg.vz)):
+                return True
             self.vn_mps, self.ve_mps, self.vd_mps = msg.vx, msg.vy, msg.vz
-            self.telemetry_t_s = t_rx_s
+            self.velocity_t_s = self.telemetry_t_s = t_rx_s
         elif kind == "GLOBAL_POSITION_INT":
-            self.relative_alt_m = msg.relative_alt / 1000.0
-            self.telemetry_t_s = t_rx_s
+            if self._on_global_position(msg, t_rx_s):
+                return True
+        elif kind == "HOME_POSITION":
+            if self._check(kind, self._set_home(msg.latitude, msg.longitude, "HOME_POSITION")):
+                return True
         elif kind == "VFR_HUD":
+            if self._check(kind, self.gate.speed(kind, msg.groundspeed)):
+                return True
             self.groundspeed_mps = msg.groundspeed
         elif kind == "EXTENDED_SYS_STATE":
+            if not 0 <= msg.landed_state <= mav.MAV_LANDED_STATE_LANDING:
+                self._check(kind, self.gate.reject(kind, "out_of_range"))
+                return True
             self.landed_state = msg.landed_state
         elif kind == "EKF_STATUS_REPORT":
             self.ekf_flags = msg.flags
@@ -255,19 +304,93 @@ class VehicleSession:
             self.prearm_ok = bool(msg.onboard_control_sensors_health & bit)
         elif kind == "COMMAND_ACK":
             if msg.target_system not in (0, self.cfg.source_system):
-                return  # an answer to another GCS's command (a forwarded QGC)
+                return False  # an answer to another GCS's command (a forwarded QGC)
             fut = self._acks.get(msg.command)
             if fut is not None and not fut.done() and msg.result != mav.MAV_RESULT_IN_PROGRESS:
                 fut.set_result(msg.result)
         elif kind == "STATUSTEXT":
             text = msg.text if isinstance(msg.text, str) else str(msg.text)
             self.counters.statustexts.append(text)
-            if text not in self._seen_texts:  # log each reason once, not every retry
+            # log each reason once, not every retry; a vehicle sending junk texts gets
+            # its first MAX_TEXTS logged and the rest counted
+            if text not in self._seen_texts and len(self._seen_texts) < MAX_TEXTS:
                 self._seen_texts.add(text)
                 log.info("vehicle says", text=text, severity=msg.severity)
         else:
-            return
+            return False
         self._snapshot = None
+        return False
+
+    def _check(self, kind: str, reason: str | None) -> bool:
+        """True if rejected. One warning when a message starts being rejected, one
+        when it is accepted again: per episode, never per message."""
+        if reason is None:
+            if kind in self._rejecting:
+                self._rejecting.discard(kind)
+                log.info("vehicle telemetry plausible again", message=kind)
+            return False
+        if kind not in self._rejecting:
+            self._rejecting.add(kind)
+            log.warning("vehicle telemetry rejected", message=kind, reason=reason)
+        return True
+
+    def _on_global_position(self, msg: MAVLinkMessage, t_rx_s: float) -> bool:
+        """Altitude above home, position relative to home, velocity. True if rejected."""
+        kind = "GLOBAL_POSITION_INT"
+        alt_m = msg.relative_alt / 1000.0
+        if self._check(kind, self.gate.altitude(kind, alt_m, t_rx_s)):
+            return True
+        lat, lon = msg.lat, msg.lon
+        if not _valid_lat_lon(lat, lon):
+            self._check(kind, self.gate.reject(kind, "out_of_range"))
+            return True
+        if self._home_at_arming:  # home is where it armed (ArduPilot sets it so)
+            self._home_at_arming = False
+            self._set_home(lat, lon, "arming position")
+        north_m = east_m = math.nan
+        if self._home_source is not None:
+            north_m = (lat - self._home_lat_e7) * LATLON_TO_M
+            dlon = (lon - self._home_lon_e7 + 1_800_000_000) % 3_600_000_000 - 1_800_000_000
+            east_m = dlon * LATLON_TO_M * self._lon_scale
+            if self._check(kind, self.gate.position(kind, north_m, east_m, t_rx_s)):
+                return True
+        vn, ve, vd = msg.vx / 100.0, msg.vy / 100.0, msg.vz / 100.0
+        if self._check(kind, self.gate.velocity(kind, vn, ve, vd)):
+            return True
+        self.relative_alt_m, self.down_m = alt_m, -alt_m
+        self.altitude_t_s = self.telemetry_t_s = t_rx_s
+        if self._home_source is not None:
+            self.north_m, self.east_m = north_m, east_m
+            self.position_t_s = t_rx_s
+        if t_rx_s - self.velocity_t_s > 0.5:  # LOCAL_POSITION_NED's finer velocity absent
+            self.vn_mps, self.ve_mps, self.vd_mps = vn, ve, vd
+            self.velocity_t_s = t_rx_s
+        return False
+
+    def _set_home(self, lat_e7: int, lon_e7: int, source: str) -> str | None:
+        """Home for the fence and the pilot's position (ArduPilot sets it at arming).
+        A home that moves in flight is refused: the fence stays where it was."""
+        if not _valid_lat_lon(lat_e7, lon_e7):
+            return self.gate.reject("HOME_POSITION", "out_of_range")
+        if self._home_source is not None:
+            moved_m = math.hypot((lat_e7 - self._home_lat_e7) * LATLON_TO_M,
+                                 (lon_e7 - self._home_lon_e7) * LATLON_TO_M * self._lon_scale)
+            if moved_m < 0.5:
+                if source == "HOME_POSITION":
+                    self._home_source = source
+                return None
+            if self.armed and not self.landed:
+                return self.gate.reject("HOME_POSITION", "moved_in_flight")
+        self._home_lat_e7, self._home_lon_e7 = lat_e7, lon_e7
+        self._lon_scale = max(math.cos(math.radians(lat_e7 * 1e-7)), 1e-6)
+        first = self._home_source is None
+        self._home_source = source
+        self.gate.rehome()
+        self.north_m = self.east_m = math.nan
+        self.position_t_s = -math.inf
+        log.info("home" if first else "home moved", source=source,
+                 lat=round(lat_e7 * 1e-7, 7), lon=round(lon_e7 * 1e-7, 7))  # fmt: skip
+        return None
 
     # ------------------------------------------------------------------ send
     def time_boot_ms(self) -> int:

@@ -6,6 +6,7 @@ import pytest
 from pymavlink.dialects.v20 import ardupilotmega as mav
 
 from flyer.daemon import Phase
+from flyer.safety.envelope import STOP_SHORT_M, stop_distance_m
 from flyer.sim.vehicle import CopterMode
 
 BODY_NED = 8
@@ -57,9 +58,15 @@ async def test_takes_off_through_refusals_and_flies_at_speed(fly, make_config, m
     assert len(steer) > 60
     # (where no safety limit clipped it: descent 4 m/s, climb 6 m/s; NED z is down; and
     # clear of the floor, whose push adds to it: the vehicle's telemetry lags a tick)
-    floor_m = cfg.safety.floor_m
+    # and where the floor's braking bound (the vehicle must be able to stop a descent
+    # within floor_margin_m under the floor) did not cut the descent
+    s = cfg.safety
+    stop_at_m = s.floor_m - s.floor_margin_m + STOP_SHORT_M
     unlimited = [
-        r for r in steer if -6.0 + 1e-3 < r.vz_mps < 4.0 - 1e-3 and r.altitude_m > floor_m + 0.5
+        r for r in steer if -6.0 + 1e-3 < r.vz_mps < 4.0 - 1e-3 and r.altitude_m > s.floor_m + 0.5
+        and r.altitude_m - 0.5 - stop_distance_m(max(0.0, r.vz_mps) + 0.5,
+                                                 s.vertical_accel_mps2, s.stop_reaction_s)
+        > stop_at_m
     ]
     assert len(unlimited) > 20
     speeds = [math.sqrt(r.vx_mps**2 + r.vy_mps**2 + r.vz_mps**2) for r in unlimited]
@@ -94,12 +101,13 @@ async def test_stops_steering_when_the_safety_pilot_takes_over(fly, make_config)
     await flight.until(lambda: vehicle.truth().t_s - t_switch > 2.0, 5, "2 s in LOITER")
     await flight.finish()
 
-    # After flyer saw the new mode (a heartbeat, at most ~1 s), only zero holds, all
-    # ignored by the vehicle; flyer never asked for GUIDED back.
+    # After flyer saw the new mode (a heartbeat, at most ~1 s), no setpoint at all:
+    # ArduPilot obeys them in GUIDED's sub-modes too, where a hold would override an
+    # avoidance manoeuvre. Flyer never asked for GUIDED back.
+    before = [r for r in vehicle.setpoints if t_switch - 1.0 < r.t_rx_s < t_switch]
+    assert len(before) > 20  # it was streaming
     after = [r for r in vehicle.setpoints if r.t_rx_s > t_switch + 1.2]
-    assert after
-    assert all(r.outcome == "not_guided" for r in after)
-    assert all(r.vx_mps == r.vy_mps == r.vz_mps == r.yaw_rate_rps == 0.0 for r in after)
+    assert after == []
     set_mode_after = [
         c for c in vehicle.commands
         if c.t_rx_s > t_switch and c.command in (mav.MAV_CMD_DO_SET_MODE, 11)

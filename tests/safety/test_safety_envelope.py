@@ -5,7 +5,14 @@ from hypothesis import strategies as st
 
 from flyer.config import SafetyConfig
 from flyer.messages import VelocityCommand
-from flyer.safety.envelope import Fence, fence_push, limit_command, shape_command
+from flyer.safety.envelope import (
+    STOP_SHORT_M,
+    Fence,
+    fence_push,
+    limit_command,
+    shape_command,
+    stop_distance_m,
+)
 
 CFG = SafetyConfig()
 anything = st.floats(allow_nan=True, allow_infinity=True)
@@ -46,7 +53,9 @@ def test_every_output_finite_and_within_limits(vx, vy, vz, yaw, n, e, alt, headi
 
 
 def test_a_full_dive_cannot_cancel_the_floor():
-    """The dive is limited before the floor's push is added: equilibrium 2 m under."""
+    """The dive is limited before the floor's push is added (alone they would balance
+    2 m under: max_descent 4 m/s against 2 m/s per m), and braked to stand where the
+    vehicle can stop within floor_margin_m under the floor."""
     dive = cmd(10.4, 0.0, -6.93)
     depth_for_zero = None
     for depth_cm in range(0, 600):
@@ -54,8 +63,7 @@ def test_a_full_dive_cannot_cancel_the_floor():
         vz = shape_command(dive, 0, 0, alt, 0, CFG).cmd.vz_up_mps
         if vz >= 0 and depth_for_zero is None:
             depth_for_zero = depth_cm / 100
-    # max_descent 4 m/s against 2 m/s per m: zero vertical speed 2 m under the floor
-    assert depth_for_zero == 2.0
+    assert depth_for_zero == CFG.floor_margin_m - STOP_SHORT_M
 
 
 def test_floor_push_continuous_at_the_floor():
@@ -88,6 +96,49 @@ def test_breach_hovers_and_ceiling_pushes_down():
     assert near_ceiling.fence == Fence.MARGIN and near_ceiling.cmd.vz_up_mps < 0
 
 
-def test_unknown_position_adds_nothing():
-    r = shape_command(cmd(), math.nan, math.nan, math.nan, math.nan, CFG)
-    assert r.fence == Fence.INSIDE and r.cmd.vx_mps == 12.0 and r.cmd.vz_up_mps == 0.0
+def test_unknown_position_is_never_inside_and_stops_that_motion():
+    # Nothing known: no push invented, and no motion the envelope cannot check (the
+    # blind failsafe hovers once it lasts safety.blind_hover_s).
+    r = shape_command(cmd(12.0, 0.0, 3.0), math.nan, math.nan, math.nan, math.nan, CFG)
+    assert r.fence == Fence.UNKNOWN and r.cmd.vx_mps == 0.0 and r.cmd.vz_up_mps == 0.0
+    assert r.cmd.yaw_rate_rps == 0.0 and r.floor_push_mps == 0.0
+    # altitude known, position not: the vertical limits act, horizontal motion stops
+    r = shape_command(cmd(12.0, 0.0, -3.0), math.nan, math.nan, 50.0, 0.0, CFG)
+    assert r.fence == Fence.UNKNOWN and r.cmd.vx_mps == 0.0 and r.cmd.vz_up_mps == -3.0
+
+
+def test_one_nan_does_not_turn_the_fence_off():
+    # issue 16 item 3: each limit on what is known
+    state, *_ = fence_push(1000.0, 0.0, math.nan, 0.0, CFG)  # far beyond, altitude unknown
+    assert state == Fence.BREACH
+    assert shape_command(cmd(0, 0, -4.0), 1000.0, 0.0, math.nan, 0.0, CFG).cmd == cmd(0, 0, 0)
+    state, *_ = fence_push(0.0, 0.0, 125.0, math.nan, CFG)  # above the ceiling, no heading
+    assert state == Fence.BREACH
+    hover = shape_command(cmd(12.0, 0, 6.0), 0.0, 0.0, 125.0, math.nan, CFG).cmd
+    assert (hover.vx_mps, hover.vz_up_mps) == (0.0, 0.0)
+    state, *_ = fence_push(math.nan, 5.0, 30.0, 0.0, CFG)
+    assert state == Fence.UNKNOWN
+
+
+@given(
+    st.floats(-20, 20), st.floats(-20, 20), st.floats(-10, 10),
+    st.floats(0, 400), st.floats(0, 200), st.floats(-math.pi, math.pi),
+)  # fmt: skip
+def test_braking_leaves_room_to_stop_before_ceiling_fence_and_floor(vx, vy, vz, r, alt, yaw):
+    # From any position inside, the shaped command can be stopped (reaction, then the
+    # configured deceleration) before the ceiling, the fence and floor_margin under the floor.
+    n, e = r * math.cos(yaw + 0.3), r * math.sin(yaw + 0.3)
+    out = shape_command(cmd(vx, vy, vz), n, e, alt, yaw, CFG)
+    if out.fence == Fence.BREACH:
+        assert out.cmd == cmd(0.0, 0.0, 0.0)
+        return
+    t, a_v, a_h = CFG.stop_reaction_s, CFG.vertical_accel_mps2, CFG.horizontal_accel_mps2
+    up = max(0.0, out.cmd.vz_up_mps)
+    down = max(0.0, -out.cmd.vz_up_mps)
+    assert alt + stop_distance_m(up, a_v, t) <= CFG.geofence_ceiling_m + 1e-6
+    if down:
+        assert alt - stop_distance_m(down, a_v, t) >= CFG.floor_m - CFG.floor_margin_m - 1e-6
+    c, s = math.cos(yaw), math.sin(yaw)
+    outward = (out.cmd.vx_mps * (c * n + s * e) + out.cmd.vy_mps * (-s * n + c * e)) / max(r, 1e-9)
+    if r > 0 and outward > 0:
+        assert r + stop_distance_m(outward, a_h, t) <= CFG.geofence_radius_m + 1e-6

@@ -131,9 +131,9 @@ async def test_vehicle_reboot_is_survived_and_telemetry_asked_again(fly, make_co
             if c.t_rx_s > t_reboot and c.command == mav.MAV_CMD_SET_MESSAGE_INTERVAL]
     assert asks, "telemetry not requested again after the reboot"
     assert "telemetry_lost" in kinds(summary)
-    # back on the ground, disarmed, not GUIDED: only zero holds, all ignored
+    # back on the ground, disarmed, not GUIDED: nothing sent to it
     late = [r for r in vehicle.setpoints if r.t_rx_s > t_reboot + 5.0]
-    assert late and all(r.vx_mps == 0 and r.outcome != "ok" for r in late)
+    assert late == []
 
 
 async def test_diving_pilot_is_held_near_the_floor(fly, make_config):

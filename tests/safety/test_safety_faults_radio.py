@@ -170,8 +170,8 @@ def _check_takeover(
     t_steer: float, t_switch: float,
 ) -> None:  # fmt: skip
     """The safety pilot flips to LOITER mid-flight, heartbeats crossing a 25 % lossy radio:
-    flyer sees it on the next heartbeat that gets through, stops steering, lists
-    `left_guided`, and never asks for GUIDED back."""
+    flyer sees it on the next heartbeat that gets through, stops steering and sending,
+    lists `left_guided`, and never asks for GUIDED back."""
     vehicle, t0 = daemon.sim, daemon.started_s
     left = [f for f in summary["failsafes"] if f["kind"] == "left_guided"]
     figures = f"takeover at {TAKEOVER_LOSS_PCT} % loss: failsafes {summary['failsafes']}"
@@ -181,10 +181,9 @@ def _check_takeover(
     # heartbeats at 1 Hz, each lost with p = 0.25: six in a row lost is 0.02 %
     assert 0.0 < seen_after_s < 6.5, figures
     assert {f["kind"] for f in summary["failsafes"]} <= {"left_guided", "telemetry_lost"}, figures
+    # nothing at all once it saw LOITER: a hold would override GUIDED's sub-modes too
     after = [r for r in vehicle.setpoints if r.t_rx_s > t_switch + seen_after_s + 0.5]
-    assert after, figures
-    assert all(r.vx_mps == r.vy_mps == r.vz_mps == r.yaw_rate_rps == 0.0 for r in after), figures
-    assert all(r.outcome == "not_guided" for r in after), figures
+    assert after == [], figures
     set_mode = [c for c in vehicle.commands
                 if c.t_rx_s > t_switch and c.command in (mav.MAV_CMD_DO_SET_MODE, 11)]  # fmt: skip
     assert set_mode == [] and vehicle.custom_mode == CopterMode.LOITER, figures

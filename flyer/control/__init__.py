@@ -1,0 +1,1 @@
+"""The control tick: pure decision, driven by the daemon."""
