@@ -1,0 +1,94 @@
+"""`flyer run --config FILE`: fly, running the daemon until Ctrl-C or --duration."""
+
+from __future__ import annotations
+
+import argparse
+import asyncio
+import json
+import signal
+import sys
+from pathlib import Path
+from typing import Any
+
+from flyer.commands.common import (
+    EXIT_ERROR,
+    EXIT_OK,
+    EXIT_USAGE,
+    install_signals,
+    load_or_report,
+    run_reporting_link_errors,
+)
+
+
+def register(sub: Any) -> None:
+    run = sub.add_parser("run", help="fly: run the daemon with a config")
+    run.add_argument("--config", required=True, type=Path, help="YAML config file")
+    run.add_argument("--duration", type=float, default=None, metavar="SECONDS",
+                     help="stop after this many seconds (default: until Ctrl-C)")
+    run.add_argument("--summary", type=Path, default=None, metavar="FILE",
+                     help="also write the end-of-flight summary as JSON")
+    run.add_argument("--json-logs", action="store_true", help="log JSON lines instead of text")
+    run.add_argument("--gcs", default=None, metavar="URL",
+                     help="forward vehicle telemetry to a GCS, e.g. udpout:127.0.0.1:14550 "
+                          "(overrides gcs.link)")  # fmt: skip
+    run.set_defaults(handler=cmd_run)
+
+
+def cmd_run(args: argparse.Namespace) -> int:
+    cfg = load_or_report(args.config)
+    if cfg is None:
+        return EXIT_USAGE
+    if args.duration is not None and not args.duration > 0:
+        print(f"--duration: must be a positive number of seconds, got {args.duration}",
+              file=sys.stderr)
+        return EXIT_USAGE
+    if args.gcs is not None:
+        from flyer.link.url import parse_link_url
+
+        try:
+            gcs_url = parse_link_url(args.gcs)
+        except ValueError as exc:
+            print(f"--gcs: {exc}", file=sys.stderr)
+            return EXIT_USAGE
+        cfg = cfg.model_copy(update={"gcs": cfg.gcs.model_copy(update={"link": gcs_url})})
+    from flyer import logs
+    from flyer.daemon import Daemon, freeze_startup_objects
+    from flyer.link.mavlink import LinkError
+
+    logs.configure(cfg.logging.level, args.json_logs or cfg.logging.json_logs)
+    import structlog
+
+    from flyer.link.budget import budget_warnings
+
+    for line in budget_warnings(cfg):
+        structlog.get_logger("flyer").warning("radio budget", problem=line)
+
+    freeze_startup_objects()
+
+    async def main() -> dict[str, Any]:
+        stop = asyncio.Event()
+        install_signals(stop)
+        daemon = Daemon(cfg, watch_terminal=True)
+        loop = asyncio.get_running_loop()
+        loop.add_signal_handler(signal.SIGUSR1, daemon.engage_kill)  # hover now
+        loop.add_signal_handler(signal.SIGUSR2, daemon.release_kill)
+        return await daemon.run(stop, args.duration)
+
+    summary = run_reporting_link_errors(main, LinkError, "flyer")
+    if summary is None:
+        return EXIT_USAGE
+    _print_summary(summary)
+    if args.summary is not None:
+        try:
+            args.summary.write_text(json.dumps(summary, indent=2) + "\n")
+        except OSError as exc:
+            print(f"--summary {args.summary}: cannot write ({exc.strerror})", file=sys.stderr)
+            return EXIT_ERROR
+    return EXIT_OK
+
+
+def _print_summary(summary: dict[str, Any]) -> None:
+    keys = ("duration_s", "commands_sent", "command_rate_hz", "telemetry_messages",
+            "distance_flown_m", "min_altitude_m", "max_altitude_m", "controller_mode", "rtt_ms",
+            "loss_pct", "command_age_ms")
+    print("flight summary: " + ", ".join(f"{k}={summary.get(k)}" for k in keys), file=sys.stderr)

@@ -1,0 +1,56 @@
+"""`flyer sim-vehicle`: the simulated vehicle on its own, listening like SITL."""
+
+from __future__ import annotations
+
+import argparse
+import asyncio
+import sys
+from pathlib import Path
+from typing import Any
+
+from flyer.commands.common import (
+    EXIT_OK,
+    EXIT_USAGE,
+    install_signals,
+    load_or_report,
+    run_reporting_link_errors,
+)
+from flyer.config import Config
+
+
+def register(sub: Any) -> None:
+    simv = sub.add_parser("sim-vehicle", help="run the simulated vehicle on its own")
+    simv.add_argument("--link", default="tcpin:127.0.0.1:5760",
+                      help="where it listens or sends (default tcpin:127.0.0.1:5760, like SITL)")
+    simv.add_argument("--config", type=Path, default=None, help="config whose sim: section to use")
+    simv.add_argument("--duration", type=float, default=None, metavar="SECONDS")
+    simv.add_argument("--json-logs", action="store_true")
+    simv.set_defaults(handler=cmd_sim_vehicle)
+
+
+def cmd_sim_vehicle(args: argparse.Namespace) -> int:
+    from flyer import logs
+    from flyer.link.mavlink import LinkError
+    from flyer.link.url import parse_link_url
+    from flyer.sim.vehicle import serve_sim_vehicle
+
+    cfg = load_or_report(args.config) if args.config else Config()
+    if cfg is None:
+        return EXIT_USAGE
+    try:
+        url = parse_link_url(args.link)
+    except ValueError as exc:
+        print(f"--link: {exc}", file=sys.stderr)
+        return EXIT_USAGE
+    logs.configure(cfg.logging.level, args.json_logs)
+
+    async def main() -> None:
+        stop = asyncio.Event()
+        install_signals(stop)
+        if args.duration:
+            asyncio.get_running_loop().call_later(args.duration, stop.set)
+        await serve_sim_vehicle(cfg.sim, url, stop=stop)
+
+    if run_reporting_link_errors(main, LinkError, "flyer sim-vehicle") is None:
+        return EXIT_USAGE
+    return EXIT_OK
