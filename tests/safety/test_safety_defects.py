@@ -182,3 +182,34 @@ def test_the_gimbal_does_not_swing_side_to_side_when_the_fence_pushes_back():
         t += 1 / 30
         out = aim.update(VelocityCommand(8.0, -8.0, 0.0, 0.0, t), None, t, 1 / 30)
     assert abs(out.yaw_rad - math.radians(-45.0)) < 1e-6
+
+
+# ---------------------------------------------------------------- issue 12: blackout
+async def test_blackout_hovers_after_blind_hover_s_and_steers_within_a_tick_of_fresh_telemetry(
+    fly, make_config
+):
+    flight = await fly(make_config())
+    daemon, vehicle = flight.daemon, flight.vehicle
+    await flight.until(lambda: _steering(flight) and daemon.takeoff.done, 30, "steer")
+    await asyncio.sleep(1.0)
+    vehicle.pause_telemetry(4.5)
+    await asyncio.sleep(4.0)
+    t_last = daemon.session.position_t_s  # the last position flyer accepted
+    await flight.until(lambda: daemon.session.position_t_s > t_last, 5, "telemetry back")
+    t_fresh = daemon.session.position_t_s
+    await asyncio.sleep(1.0)
+    summary = await flight.finish()
+    blind = [f for f in summary["failsafes"] if f["kind"] == "blind"]
+    assert len(blind) == 1, summary["failsafes"]
+    started = daemon.started_s + blind[0]["started_s"]
+    blind_s = daemon.cfg.safety.blind_hover_s
+    print(f"blind {started - t_last:.3f} s after the last position", summary["failsafes"])
+    assert blind_s <= started - t_last < blind_s + 0.5  # the tick that saw it (load: slack)
+    hover = [r for r in vehicle.setpoints if t_last < r.t_rx_s and r.vx_mps == 0.0
+             and r.vy_mps == 0.0 and r.vz_mps == 0.0]  # fmt: skip
+    assert hover and hover[0].t_rx_s >= t_last + blind_s
+    # steering again from the first tick after fresh telemetry: at most one more hover
+    # (and before the stop's own zeros, a second later)
+    assert sum(t_fresh < r.t_rx_s < t_fresh + 0.8 for r in hover) <= 1
+    after = [r for r in vehicle.setpoints if r.t_rx_s > t_fresh][:5]
+    assert sum(math.hypot(r.vx_mps, r.vy_mps) > 5.0 for r in after) >= 4
