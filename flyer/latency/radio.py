@@ -38,23 +38,31 @@ from __future__ import annotations
 
 import asyncio
 import contextlib
-import heapq
-import itertools
 import math
-import random
-from collections import deque
 from collections.abc import Callable
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass
 from typing import Any
 
 import structlog
 
 from flyer.config import RadioConfig
+from flyer.latency.pair import (  # noqa: F401  (re-exported: the radio's public names)
+    AIR,
+    BITS_PER_SERIAL_BYTE,
+    END_NAMES,
+    EPS_S,
+    GROUND,
+    HOST_BUFFER_BYTES,
+    MODEL_EVENT,
+    Delivery,
+    DirectionStats,
+    FarEnd,
+    Frame,
+    RadioPair,
+)
 
 log = structlog.get_logger("flyer.radio")
 
-GROUND, AIR = 0, 1  # the two ends: flyer's radio and the vehicle's
-END_NAMES = ("ground", "air")
 
 TICK_S = 16e-6  # SiK's timer2 tick
 MAX_PACKET_LENGTH = 252  # radio.h
@@ -65,9 +73,7 @@ WINDOW_FIELD_MAX_TICKS = 0x1FFF  # the 13-bit window field of the trailer
 PREAMBLE_NIBBLES = 16  # radio.c settings.preamble_length
 SERIAL_RX_BUFFER_BYTES = 1850  # serial.c rx_buf: from the host, waiting for the air
 SERIAL_TX_BUFFER_BYTES = 645  # serial.c tx_buf: from the air, waiting for the host
-HOST_BUFFER_BYTES = 4096  # the host's serial driver queue in front of the radio
-BITS_PER_SERIAL_BYTE = 10  # 8N1: start + 8 data + stop
-_EPS_S = 1e-9
+_EPS_S = EPS_S
 
 
 # ====================================================================== parameters
@@ -223,165 +229,36 @@ class RadioParams:
 
 
 # ====================================================================== the model
-@dataclass(frozen=True, slots=True)
-class Delivery:
-    """A frame leaving a radio's serial port."""
-
-    end: int  # GROUND or AIR: where it comes out
-    data: bytes
-    t_s: float  # when its last byte was out
-    offered_t_s: float  # when the host at the other end wrote it
-    frame_id: int
+_TX_DONE, _WAKE = MODEL_EVENT, MODEL_EVENT + 1
 
 
-@dataclass(slots=True)
-class DirectionStats:
-    """One direction of the pair (ground->air or air->ground), in frames unless named."""
-
-    offered: int = 0
-    delivered: int = 0
-    host_dropped: int = 0  # the host's serial queue was full
-    buffer_dropped: int = 0  # the radio's serial buffer was full: offered load > capacity
-    air_lost: int = 0  # lost on the air (loss_pct)
-    out_dropped: int = 0  # the far radio's serial transmit buffer was full
-    air_packets: int = 0
-    air_packets_lost: int = 0
-    air_bytes: int = 0
-    queue_bytes: int = 0  # waiting for the air now
-    max_queue_bytes: int = 0
-
-    def as_dict(self) -> dict[str, int]:
-        return asdict(self)
-
-
-@dataclass(slots=True)
-class _Frame:
-    id: int
-    data: bytes
-    src: int
-    offered_t_s: float
-    lost: bool = False
-
-
-@dataclass(slots=True)
-class _Queued:
-    frame: _Frame
-    left: int  # bytes of it not yet on the air
-
-
-@dataclass(slots=True)
-class _End:
-    queue: deque[_Queued] = field(default_factory=deque)
-    queue_bytes: int = 0
-    in_free_s: float = -math.inf  # serial line from the host is busy until
-    out_free_s: float = -math.inf  # serial line to the host is busy until
-    busy_until_s: float = -math.inf  # transmitting a packet until
-    last_arrival_s: float = -math.inf  # at the other end, of our last packet
-    wake_at_s: float | None = None
-    loopback: bool = False  # TX tied to RX: what comes out goes straight back in
-
-
-# event kinds
-_IN, _TX_DONE, _WAKE, _AIR, _OUT = range(5)
-
-
-class SikRadioPair:
+class SikRadioPair(RadioPair):
     """Two SiK radios talking to each other; time goes in as arguments, frames come out.
 
     `loopback_air=True` ties the air radio's serial TX to its RX (a loopback plug): every
-    frame reaching it goes straight back.
+    frame reaching it goes straight back; `far_end` emulates the host there instead
+    (flyer.latency.farend).
     """
 
     def __init__(
-        self, params: RadioParams, start_s: float = 0.0, *, loopback_air: bool = False
+        self,
+        params: RadioParams,
+        start_s: float = 0.0,
+        *,
+        loopback_air: bool = False,
+        far_end: FarEnd | None = None,
     ) -> None:
-        self.params = params
-        self._rng = random.Random(params.seed)
+        super().__init__(params, start_s, loopback_air=loopback_air, far_end=far_end)
         # where in the TDM round the radios are when we start: part of the seeded draw
-        self._origin_s = start_s - self._rng.random() * params.cycle_s
-        self._ends = (_End(), _End(loopback=loopback_air))
-        self.stats = (DirectionStats(), DirectionStats())  # by source end
-        self._events: list[tuple[float, int, int, tuple[Any, ...]]] = []
-        self._order = itertools.count()
-        self._ids = itertools.count(1)
-        self._now_s = start_s
-        self._out: list[Delivery] = []
+        self._origin_s = start_s - self.rng.random() * params.cycle_s
 
-    # ---------------------------------------------------------------- public
-    def offer(self, end: int, data: bytes, now_s: float) -> int:
-        """The host at `end` writes one frame at `now_s`; returns its id (0: dropped)."""
-        self._run_until(now_s)
-        now_s = max(now_s, self._now_s)
-        st = self.stats[end]
-        st.offered += 1
-        e = self._ends[end]
-        line_s = self.params.serial_byte_s
-        backlog_bytes = max(0.0, e.in_free_s - now_s) / line_s
-        if not data or backlog_bytes + len(data) > HOST_BUFFER_BYTES:
-            st.host_dropped += 1
-            return 0
-        frame = _Frame(next(self._ids), bytes(data), end, now_s)
-        done_s = max(now_s, e.in_free_s) + len(data) * line_s
-        e.in_free_s = done_s
-        self._at(done_s, _IN, end, frame)
-        return frame.id
-
-    def inject(self, end: int, data: bytes, now_s: float) -> None:
-        """A frame the radio at `end` writes to its own host (RADIO_STATUS)."""
-        self._run_until(now_s)
-        frame = _Frame(next(self._ids), bytes(data), end, now_s)
-        self._to_serial_out(end, frame, max(now_s, self._now_s), count=False)
-
-    def advance(self, now_s: float) -> list[Delivery]:
-        """Run the radios up to `now_s`; the frames that came out, in order."""
-        self._run_until(now_s)
-        out, self._out = self._out, []
-        return out
-
-    def next_event_s(self) -> float:
-        """When something next happens (call `advance` then); inf when idle."""
-        return self._events[0][0] if self._events else math.inf
-
-    def queue_bytes(self, end: int) -> int:
-        return self._ends[end].queue_bytes
-
-    def free_buffer_pct(self, end: int) -> int:
-        """What SiK reports as RADIO_STATUS.txbuf: % of its serial buffer free."""
-        free = self.params.buffer_bytes - self._ends[end].queue_bytes
-        return max(0, min(100, round(100 * free / self.params.buffer_bytes)))
-
-    # --------------------------------------------------------------- events
-    def _at(self, t_s: float, kind: int, *args: Any) -> None:
-        heapq.heappush(self._events, (t_s, next(self._order), kind, args))
-
-    def _run_until(self, now_s: float) -> None:
-        events = self._events
-        while events and events[0][0] <= now_s:
-            t_s, _, kind, args = heapq.heappop(events)
-            self._now_s = max(self._now_s, t_s)
-            if kind == _IN:
-                self._on_in(args[0], args[1], t_s)
-            elif kind in (_TX_DONE, _WAKE):
-                if kind == _WAKE:
-                    self._ends[args[0]].wake_at_s = None
-                self._try_transmit(args[0], t_s)
-            elif kind == _AIR:
-                self._on_air(args[0], args[1], t_s)
-            elif kind == _OUT:
-                self._on_out(args[0], args[1], t_s)
-        self._now_s = max(self._now_s, now_s)
-
-    def _on_in(self, end: int, frame: _Frame, t_s: float) -> None:
-        e, st = self._ends[end], self.stats[frame.src]
-        size = len(frame.data)
-        if e.queue_bytes + size > self.params.buffer_bytes:
-            st.buffer_dropped += 1
-            return
-        e.queue.append(_Queued(frame, size))
-        e.queue_bytes += size
-        st.queue_bytes = e.queue_bytes
-        st.max_queue_bytes = max(st.max_queue_bytes, e.queue_bytes)
+    def _kick(self, end: int, t_s: float) -> None:
         self._try_transmit(end, t_s)
+
+    def _on_event(self, kind: int, args: tuple[Any, ...], t_s: float) -> None:
+        if kind == _WAKE:
+            self.ends[args[0]].wake_at_s = None
+        self._try_transmit(args[0], t_s)
 
     def _window(self, end: int, t_s: float) -> tuple[float, float]:
         """(start, stop) of `end`'s transmit window now, or of its next one."""
@@ -394,54 +271,27 @@ class SikRadioPair:
         return start_s, start_s + p.window_s
 
     def _try_transmit(self, end: int, t_s: float) -> None:
-        e = self._ends[end]
+        e = self.ends[end]
         if e.busy_until_s > t_s + _EPS_S or not e.queue:
             return
         start_s, stop_s = self._window(end, t_s)
         if t_s >= start_s - _EPS_S:
-            parts, nbytes = self._take(e, self.params.max_xmit_bytes(stop_s - t_s))
+            room = self.params.max_xmit_bytes(stop_s - t_s)
+            parts, nbytes = self.pop_packet(end, room, self.params.max_whole_frame_bytes)
             if parts:
                 self._transmit(end, parts, nbytes, t_s)
                 return
             start_s += self.params.cycle_s  # what waits does not fit in what is left
         if e.wake_at_s is None or e.wake_at_s > start_s:
             e.wake_at_s = start_s
-            self._at(start_s, _WAKE, end)
+            self.at(start_s, _WAKE, end)
 
-    def _take(self, e: _End, room: int) -> tuple[list[tuple[_Frame, bool]], int]:
-        """Frames for one packet of at most `room` bytes, and its size.
-
-        A frame goes whole when it fits a packet (SiK's MAVLink framing); one larger
-        than any packet of this window can carry is split.
-        """
-        parts: list[tuple[_Frame, bool]] = []
-        used = 0
-        whole_max = self.params.max_whole_frame_bytes
-        while e.queue and used < room:
-            q = e.queue[0]
-            if q.left <= room - used:
-                parts.append((q.frame, True))
-                used += q.left
-                e.queue_bytes -= q.left
-                e.queue.popleft()
-            elif q.left > whole_max and not parts:  # can never go whole: split it
-                parts.append((q.frame, False))
-                q.left -= room
-                e.queue_bytes -= room
-                used = room
-            else:
-                break
-        return parts, used
-
-    def _transmit(
-        self, end: int, parts: list[tuple[_Frame, bool]], nbytes: int, t_s: float
-    ) -> None:
-        p, e, st = self.params, self._ends[end], self.stats[end]
+    def _transmit(self, end: int, parts: list[tuple[Frame, bool]], nbytes: int, t_s: float) -> None:
+        p, e, st = self.params, self.ends[end], self.stats[end]
         duration_s = p.air_time_s(nbytes)
         e.busy_until_s = t_s + duration_s
-        st.queue_bytes = e.queue_bytes
-        lost = p.loss_pct > 0 and self._rng.random() * 100.0 < p.loss_pct
-        jitter_s = self._rng.random() * p.jitter_ms * 1e-3 if p.jitter_ms > 0 else 0.0
+        lost = p.loss_pct > 0 and self.rng.random() * 100.0 < p.loss_pct
+        jitter_s = self.rng.random() * p.jitter_ms * 1e-3 if p.jitter_ms > 0 else 0.0
         arrival_s = max(t_s + duration_s + jitter_s, e.last_arrival_s)  # radios never reorder
         e.last_arrival_s = arrival_s
         st.air_packets += 1
@@ -450,41 +300,8 @@ class SikRadioPair:
             st.air_packets_lost += 1
             for frame, _ in parts:
                 frame.lost = True
-        self._at(t_s + duration_s, _TX_DONE, end)
-        self._at(arrival_s, _AIR, 1 - end, parts)
-
-    def _on_air(self, end: int, parts: list[tuple[_Frame, bool]], t_s: float) -> None:
-        for frame, last in parts:
-            if not last:
-                continue  # a frame is whole with its last part
-            if frame.lost:
-                self.stats[frame.src].air_lost += 1
-                continue
-            self._to_serial_out(end, frame, t_s)
-
-    def _to_serial_out(self, end: int, frame: _Frame, t_s: float, count: bool = True) -> None:
-        e = self._ends[end]
-        line_s = self.params.serial_byte_s
-        backlog_bytes = max(0.0, e.out_free_s - t_s) / line_s
-        if backlog_bytes + len(frame.data) > self.params.out_buffer_bytes:
-            if count:
-                self.stats[frame.src].out_dropped += 1
-            return
-        done_s = max(t_s, e.out_free_s) + len(frame.data) * line_s
-        e.out_free_s = done_s
-        self._at(done_s, _OUT, end, frame if count else _Frame(frame.id, frame.data, -1, t_s))
-
-    def _on_out(self, end: int, frame: _Frame, t_s: float) -> None:
-        if frame.src >= 0:
-            self.stats[frame.src].delivered += 1
-        e = self._ends[end]
-        if e.loopback:
-            # The plug feeds TX back into RX as it goes out: in again when out.
-            echo = _Frame(next(self._ids), frame.data, end, t_s)
-            self.stats[end].offered += 1
-            self._on_in(end, echo, t_s)
-            return
-        self._out.append(Delivery(end, frame.data, t_s, frame.offered_t_s, frame.id))
+        self.at(t_s + duration_s, _TX_DONE, end)
+        self._air_arrival(1 - end, parts, arrival_s)
 
 
 # ====================================================================== the relay
