@@ -100,6 +100,7 @@ class End:
     out_free_s: float = -math.inf  # serial line to the host is busy until
     busy_until_s: float = -math.inf  # transmitting until
     last_arrival_s: float = -math.inf  # at the other end, of our last packet
+    last_in_s: float = -math.inf  # the last byte from the host reached the radio
     wake_at_s: float | None = None
     loopback: bool = False  # TX tied to RX: what comes out goes straight back in
 
@@ -222,11 +223,18 @@ class RadioPair:
                 self._on_event(kind, args, t_s)
         self.now_s = max(self.now_s, now_s)
 
+    def line_s(self, end: int) -> float:
+        """One byte on `end`'s serial line (0: no serial line, the host is on the air)."""
+        baud = self.params.baud
+        if end == GROUND:
+            baud = getattr(self.params, "ground_baud", None) or baud
+        return BITS_PER_SERIAL_BYTE / baud if math.isfinite(baud) else 0.0
+
     def _host_write(self, end: int, data: bytes, t_s: float) -> int:
         st, e = self.stats[end], self.ends[end]
         st.offered += 1
-        line_s = BITS_PER_SERIAL_BYTE / self.params.baud
-        backlog_bytes = max(0.0, e.in_free_s - t_s) / line_s
+        line_s = self.line_s(end)
+        backlog_bytes = max(0.0, e.in_free_s - t_s) / line_s if line_s else 0.0
         if not data or backlog_bytes + len(data) > HOST_BUFFER_BYTES:
             st.host_dropped += 1
             return 0
@@ -242,6 +250,7 @@ class RadioPair:
         if e.queue_bytes + size > self.params.buffer_bytes:
             st.buffer_dropped += 1
             return
+        e.last_in_s = t_s
         e.queue.append(Queued(frame, size, t_s))
         e.queue_bytes += size
         st.queue_bytes = e.queue_bytes
@@ -259,8 +268,8 @@ class RadioPair:
 
     def _to_serial_out(self, end: int, frame: Frame, t_s: float, count: bool = True) -> None:
         e = self.ends[end]
-        line_s = BITS_PER_SERIAL_BYTE / self.params.baud
-        backlog_bytes = max(0.0, e.out_free_s - t_s) / line_s
+        line_s = self.line_s(end)
+        backlog_bytes = max(0.0, e.out_free_s - t_s) / line_s if line_s else 0.0
         if backlog_bytes + len(frame.data) > self.params.out_buffer_bytes:
             if count:
                 self.stats[frame.src].out_dropped += 1

@@ -306,7 +306,7 @@ class SikRadioPair(RadioPair):
 
 # ====================================================================== the relay
 def radio_status_frame(
-    mav: Any, pair: SikRadioPair, end: int, rssi: int = 190, noise: int = 40
+    mav: Any, pair: RadioPair, end: int, rssi: int = 190, noise: int = 40
 ) -> bytes:
     """RADIO_STATUS as the radio at `end` reports it (its sysid/compid are in `mav`)."""
     other = 1 - end
@@ -319,50 +319,72 @@ def radio_status_frame(
     return data
 
 
+def make_pair(
+    params: Any, start_s: float, *, loopback_air: bool = False, far_end: FarEnd | None = None
+) -> RadioPair:
+    """The model for `params`: SiK (RadioParams) or a CSMA XBee (flyer.latency.xbee)."""
+    if isinstance(params, RadioParams):
+        return SikRadioPair(params, start_s, loopback_air=loopback_air, far_end=far_end)
+    from flyer.latency.xbee import CsmaParams, CsmaRadioPair
+
+    if isinstance(params, CsmaParams):
+        return CsmaRadioPair(params, start_s, loopback_air=loopback_air, far_end=far_end)
+    raise TypeError(f"no radio model for {type(params).__name__}")
+
+
 class RadioRelay:
     """The emulated pair as a UDP relay on loopback.
 
     The ground radio listens on `ground_host:ground_port` (port 0: any; see
     `ground_port` once `ready`) and answers whoever sent to it last; the air radio sends
     to `air_peer` (the vehicle's udpin port) and takes its answers. With `air_peer`
-    None the air radio's far end is looped back. Each datagram is one frame. With
+    None the air radio's far end is `far_end` (flyer.latency.farend, on the model's
+    clock) or, without one, looped back. Each datagram is one frame. With
     `radio_status_s`, the ground radio writes a RADIO_STATUS (system 51, component 68)
     to flyer that often, once flyer has sent something, as a SiK radio does once it has
     seen MAVLink.
+
+    Real time on a loaded machine: every datagram enters the model at the time the
+    kernel received it (flyer.latency.stamped), not when the loop got round to it, and
+    the model runs on its own event times, so a late timer delivers what was due and
+    the model is where it would be; nothing accumulates. What lateness remains is the
+    loop's own, on the way out (a frame due at t leaves when the loop next runs).
     """
 
     MAX_DATAGRAM_BYTES = 2048  # MAVLink frames are at most 280 bytes
 
     def __init__(
         self,
-        params: RadioParams,
+        params: Any,
         *,
         ground_host: str = "127.0.0.1",
         ground_port: int = 0,
         air_peer: tuple[str, int] | None = None,
         radio_status_s: float | None = 1.0,
         clock: Callable[[], float] | None = None,
+        far_end: FarEnd | None = None,
+        on_delivery: Callable[[Delivery], None] | None = None,
     ) -> None:
         self.params = params
         self.ground_host, self._ground_port = ground_host, ground_port
         self.air_peer = air_peer
         self.radio_status_s = radio_status_s
         self._clock = clock
+        self.far_end = far_end
+        self.on_delivery = on_delivery  # every frame out of the model, on its own clock
         self.ready = asyncio.Event()
-        self.pair: SikRadioPair | None = None
+        self.pair: RadioPair | None = None
         self.rejected_datagrams = 0
-        self._ground: asyncio.DatagramTransport | None = None
-        self._air: asyncio.DatagramTransport | None = None
-        self._ground_client: tuple[Any, ...] | None = None
+        self._ground: Any = None
+        self._air: Any = None
+        self._ground_client: Any = None
         self._timer: asyncio.TimerHandle | None = None
         self._timer_at_s = math.inf
         self._loop: asyncio.AbstractEventLoop | None = None
 
     @property
     def ground_port(self) -> int:
-        if self._ground is None:
-            return 0
-        return int(self._ground.get_extra_info("sockname")[1])
+        return 0 if self._ground is None else self._ground.port
 
     def _now(self) -> float:
         assert self._loop is not None
@@ -370,17 +392,20 @@ class RadioRelay:
 
     async def run(self) -> None:
         """Relay until cancelled."""
+        from flyer.latency.stamped import StampedSocket
+
         loop = self._loop = asyncio.get_running_loop()
-        self.pair = SikRadioPair(self.params, self._now(), loopback_air=self.air_peer is None)
+        far_end = self.far_end if self.air_peer is None else None
+        self.pair = make_pair(self.params, self._now(),
+                              loopback_air=self.air_peer is None and far_end is None,
+                              far_end=far_end)  # fmt: skip
         try:
-            self._ground, _ = await loop.create_datagram_endpoint(
-                lambda: _RelaySide(self, GROUND), local_addr=(self.ground_host, self._ground_port)
-            )
+            self._ground = StampedSocket(loop, local=(self.ground_host, self._ground_port),
+                                         on_readable=self._pump)  # fmt: skip
             if self.air_peer is not None:
-                self._air, _ = await loop.create_datagram_endpoint(
-                    lambda: _RelaySide(self, AIR), remote_addr=self.air_peer
-                )
+                self._air = StampedSocket(loop, remote=self.air_peer, on_readable=self._pump)
             self.ready.set()
+            self._pump()  # the far end may start the conversation
             if self.radio_status_s:
                 await self._radio_status_loop(self.radio_status_s)
             else:
@@ -389,9 +414,9 @@ class RadioRelay:
             self.ready.clear()
             if self._timer is not None:
                 self._timer.cancel()
-            for transport in (self._ground, self._air):
-                if transport is not None:
-                    transport.close()
+            for sock in (self._ground, self._air):
+                if sock is not None:
+                    sock.close()
             self._ground = self._air = None
 
     async def _radio_status_loop(self, period_s: float) -> None:
@@ -409,31 +434,30 @@ class RadioRelay:
             self._pump()
 
     # ------------------------------------------------------------ plumbing
-    def _datagram(self, end: int, data: bytes, addr: tuple[Any, ...]) -> None:
-        pair = self.pair
-        if pair is None:
-            return
-        if not data or len(data) > self.MAX_DATAGRAM_BYTES:
-            self.rejected_datagrams += 1
-            return
-        if end == GROUND:
-            self._ground_client = addr
-        pair.offer(end, data, self._now())
-        self._pump()
-
     def _pump(self) -> None:
-        """Deliver what is due, then sleep until the model's next event."""
+        """Take in what arrived (in arrival order), deliver what is due, sleep till next."""
         pair = self.pair
         if pair is None or self._loop is None:
             return
-        for d in pair.advance(self._now()):
-            try:
-                if d.end == GROUND and self._ground is not None and self._ground_client:
-                    self._ground.sendto(d.data, self._ground_client)
-                elif d.end == AIR and self._air is not None:
-                    self._air.sendto(d.data)
-            except OSError:
+        arrived: list[tuple[float, int, bytes, Any]] = []
+        for end, sock in ((GROUND, self._ground), (AIR, self._air)):
+            if sock is not None:
+                arrived += [(t, end, data, addr) for t, data, addr in sock.drain(self._clock)]
+        arrived.sort(key=lambda a: a[0])
+        for t_s, end, data, addr in arrived:
+            if not data or len(data) > self.MAX_DATAGRAM_BYTES:
                 self.rejected_datagrams += 1
+                continue
+            if end == GROUND:
+                self._ground_client = addr
+            pair.offer(end, data, t_s)
+        for d in pair.advance(self._now()):
+            if self.on_delivery is not None:
+                self.on_delivery(d)
+            if d.end == GROUND and self._ground is not None and self._ground_client:
+                self._ground.sendto(d.data, self._ground_client)
+            elif d.end == AIR and self._air is not None:
+                self._air.sendto(d.data)
         due_s = pair.next_event_s()
         if due_s < self._timer_at_s or self._timer is None:
             if self._timer is not None:
@@ -453,27 +477,17 @@ class RadioRelay:
         pair = self.pair
         if pair is None:
             return {}
+        socket_errors = sum(s.errors for s in (self._ground, self._air) if s is not None)
         return {
             "ground_to_air": pair.stats[GROUND].as_dict(),
             "air_to_ground": pair.stats[AIR].as_dict(),
             "rejected_datagrams": self.rejected_datagrams,
+            "socket_errors": socket_errors,
         }
 
 
-class _RelaySide(asyncio.DatagramProtocol):
-    def __init__(self, relay: RadioRelay, end: int) -> None:
-        self.relay, self.end = relay, end
-
-    def datagram_received(self, data: bytes, addr: tuple[Any, ...]) -> None:
-        self.relay._datagram(self.end, data, addr)
-
-    def error_received(self, exc: Exception) -> None:
-        # ICMP port unreachable: nobody listens at the far end yet; the frame is gone.
-        self.relay.rejected_datagrams += 1
-
-
 async def start_relay(
-    tg: asyncio.TaskGroup, params: RadioParams, **options: Any
+    tg: asyncio.TaskGroup, params: Any, **options: Any
 ) -> RadioRelay:
     """Create a RadioRelay in `tg`, wait until it listens, return it."""
     relay = RadioRelay(params, **options)
