@@ -38,7 +38,8 @@ class FeedbackFarEnd:
         self.tag: int | None = None
         self.rate_hz = 0.0
         self.reply_size = 0
-        self.newest: tuple[int, int] | None = None  # (seq, sent_ns) of the newest command
+        # (seq, sent_ns, arrival) of the newest command
+        self.newest: tuple[int, int, float] | None = None
         self.seen = 0  # commands of this step received
         self.fb_seq = 0  # feedback sent in this step
         self._next_s = math.inf
@@ -74,7 +75,7 @@ class FeedbackFarEnd:
             self._next_s = t_s + 0.5 / rate_hz  # the same step resumed after a silence
         self.seen += 1
         if self.newest is None or seq > self.newest[0]:
-            self.newest = (seq, sent_ns)
+            self.newest = (seq, sent_ns, t_s)
         self._last_command_s = t_s
 
     @property
@@ -96,8 +97,10 @@ class FeedbackFarEnd:
         due_s = self.next_tick_s()
         if t_s < due_s - 1e-9 or self.tag is None or self.newest is None:
             return []
-        seq, sent_ns = self.newest
-        frame = encode_feedback(self.tag, seq, sent_ns, self.fb_seq, self.seen, self.reply_size)
+        seq, sent_ns, arrived_s = self.newest
+        hold_us = round((t_s - arrived_s) * 1e6)
+        frame = encode_feedback(self.tag, seq, sent_ns, self.fb_seq, self.seen, self.reply_size,
+                                hold_us)  # fmt: skip
         self.fb_seq += 1
         self.feedback_sent += 1
         period_s = self.period_s

@@ -10,10 +10,11 @@ is not taken for this one; its top bit marks feedback.
   emission rate, 0.1 Hz units) and `reply_size u8`: the far end answers with feedback of
   that size at that rate (the paper's protocol), or echoes the command itself when 0 (or
   when the command is shorter than 21 bytes and has no body).
-- A **feedback** frame (top bit set; 26 bytes or more) carries the newest command the
+- A **feedback** frame (top bit set; 30 bytes or more) carries the newest command the
   far end has seen (`seq`, `sent_ns` copied from it) and a body of `fb_seq u32` (its own
-  number, from 0 in each step) and `commands_seen u32` (commands of this step it has
-  received up to and including that one).
+  number, from 0 in each step), `commands_seen u32` (commands of this step it has
+  received up to and including that one) and `hold_us u32` (how long that command had
+  waited at the far end for this feedback: the sampling delay, on the far end's clock).
 
 The CRC (CRC-16/CCITT-FALSE over everything before it) and the size let a serial
 loopback's byte stream be cut back into frames after line noise: a decoder
@@ -34,9 +35,9 @@ MAX_SIZE = 255
 MAX_BUFFER = 4096  # a stream decoder never holds more than this
 FEEDBACK_BIT = 0x80
 _COMMAND_BODY = struct.Struct("<HB")  # rate (0.1 Hz), reply size
-_FEEDBACK_BODY = struct.Struct("<II")  # fb_seq, commands_seen
+_FEEDBACK_BODY = struct.Struct("<III")  # fb_seq, commands_seen, hold_us
 COMMAND_MIN_SIZE = _HEAD.size + _COMMAND_BODY.size + _CRC.size  # 21
-FEEDBACK_MIN_SIZE = _HEAD.size + _FEEDBACK_BODY.size + _CRC.size  # 26
+FEEDBACK_MIN_SIZE = _HEAD.size + _FEEDBACK_BODY.size + _CRC.size  # 30
 MAX_RATE_HZ = 0xFFFF / 10
 
 
@@ -50,6 +51,7 @@ class Probe:
     reply_size: int = 0  # command: the feedback size it asks for (0: echo it)
     fb_seq: int = -1  # feedback: its own number in the step
     commands_seen: int = -1  # feedback: commands of the step received so far
+    hold_us: int = 0  # feedback: how long the command waited at the far end for it
 
     @property
     def feedback(self) -> bool:
@@ -79,13 +81,15 @@ def encode_probe(
 
 
 def encode_feedback(
-    tag: int, seq: int, sent_ns: int, fb_seq: int, commands_seen: int, size: int = 56
+    tag: int, seq: int, sent_ns: int, fb_seq: int, commands_seen: int, size: int = 56,
+    hold_us: int = 0,
 ) -> bytes:
     """One feedback frame of `size` bytes (FEEDBACK_MIN_SIZE..MAX_SIZE)."""
     if not FEEDBACK_MIN_SIZE <= size <= MAX_SIZE:
         raise ValueError(f"feedback size must be {FEEDBACK_MIN_SIZE}..{MAX_SIZE} bytes, got {size}")
     body = _HEAD.pack(MAGIC, size, (tag | FEEDBACK_BIT) & 0xFF, seq & 0xFFFFFFFF, sent_ns)
-    body += _FEEDBACK_BODY.pack(fb_seq & 0xFFFFFFFF, commands_seen & 0xFFFFFFFF)
+    body += _FEEDBACK_BODY.pack(fb_seq & 0xFFFFFFFF, commands_seen & 0xFFFFFFFF,
+                                max(0, min(0xFFFFFFFF, hold_us)))
     body += bytes(size - _CRC.size - len(body))
     return body + _CRC.pack(_crc(body))
 
@@ -94,8 +98,9 @@ def _decode(frame: bytes) -> Probe:
     _, size, tag, seq, sent_ns = _HEAD.unpack_from(frame)
     if tag & FEEDBACK_BIT:
         if size >= FEEDBACK_MIN_SIZE:
-            fb_seq, seen = _FEEDBACK_BODY.unpack_from(frame, _HEAD.size)
-            return Probe(tag, seq, sent_ns, size, fb_seq=fb_seq, commands_seen=seen)
+            fb_seq, seen, hold = _FEEDBACK_BODY.unpack_from(frame, _HEAD.size)
+            return Probe(tag, seq, sent_ns, size, fb_seq=fb_seq, commands_seen=seen,
+                         hold_us=hold)
         return Probe(tag, seq, sent_ns, size)
     if size >= COMMAND_MIN_SIZE:
         rate, reply = _COMMAND_BODY.unpack_from(frame, _HEAD.size)
