@@ -16,13 +16,16 @@ from __future__ import annotations
 import asyncio
 import socket
 import struct
+import sys
 import time
 from collections.abc import Callable
 from typing import Any
 
-_SO_TIMESTAMPNS = getattr(socket, "SO_TIMESTAMPNS", None)
+# Python does not name it; Linux's asm-generic value (x86, arm, riscv: SO_TIMESTAMPNS_OLD,
+# a 64-bit timespec on 64-bit machines). A stamp that does not come back is not used.
+_SO_TIMESTAMPNS = getattr(socket, "SO_TIMESTAMPNS", 35 if sys.platform == "linux" else None)
 _SCM_TIMESTAMPNS = getattr(socket, "SCM_TIMESTAMPNS", _SO_TIMESTAMPNS)
-_TIMESPEC = struct.Struct("@qq")  # struct timespec on 64-bit Linux
+_TIMESPEC = struct.Struct("@ll")  # struct timespec: two native longs
 MAX_DATAGRAM_BYTES = 65535
 DRAIN_MAX = 1024  # datagrams read in one go, so one flood cannot hold the loop
 

@@ -14,7 +14,7 @@ from pathlib import Path
 import pytest
 
 from flyer.cli import main
-from flyer.commands.latency_test import LinkSpec, parse_link, run_sweep
+from flyer.commands.latency_test import LinkSpec, SweepPlan, parse_link, run_sweep
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -40,55 +40,114 @@ def echo_server():
 
 
 def test_latency_test_against_flyer_echo_on_loopback(echo_server, tmp_path):
+    """The paper's protocol over UDP: flyer echo sends 56-byte feedback at the command rate."""
     echo, port = echo_server
     out, table_csv, png = tmp_path / "out.json", tmp_path / "out.csv", tmp_path / "out.png"
     plot = ["--plot", str(png)] if importlib.util.find_spec("matplotlib") else []
-    proc = _flyer("latency-test", "--link", f"udp:127.0.0.1:{port}", "--rates", "50,100",
-                  "--count", "100", "--json", str(out), "--csv", str(table_csv),
-                  *plot)  # fmt: skip
+    proc = _flyer("latency-test", "--link", f"udp:127.0.0.1:{port}", "--rates", "20,50",
+                  "--seconds", "2", "--warmup", "0.5", "--json", str(out),
+                  "--csv", str(table_csv), *plot)  # fmt: skip
     stdout, stderr = proc.communicate(timeout=60)
     assert proc.returncode == 0, stderr[-2000:]
     assert "Traceback" not in stderr
-    assert "[1/2] 50 Hz" in stderr and "[2/2] 100 Hz" in stderr  # progress while it ran
+    assert "[1/2] 20 Hz" in stderr and "[2/2] 50 Hz" in stderr  # progress while it ran
     assert "rtt med" in stdout  # the table
-    result = json.loads(out.read_text())
-    assert [r["rate_hz"] for r in result["rows"]] == [50.0, 100.0]
-    for row in result["rows"]:
-        assert row["sent"] == row["received"] == 100
-        assert row["loss_pct"] == 0.0
+    (dev,) = json.loads(out.read_text())["devices"]
+    assert dev["protocol"] == "feedback" and dev["reply_size_bytes"] == 56
+    assert [r["rate_hz"] for r in dev["rows"]] == [20.0, 50.0]
+    for row in dev["rows"]:
+        assert row["sent"] == round(2 * row["rate_hz"])
+        assert row["loss_pct"] == 0.0 and row["uplink"]["lost"] == row["downlink"]["lost"] == 0
         assert row["duplicated"] == 0 and row["corrupt"] == 0
-        assert row["rtt_ms"]["median"] < 5.0 and row["rtt_ms"]["p95"] < 5.0
-    assert result["radio"] is None
+        # feedback at the command rate: most commands are carried back, and each waited
+        # at the far end less than one feedback period (its own clock says so)
+        assert row["measured"] > 0.5 * row["sent"]
+        assert row["hold_ms"]["max"] <= 1000 / row["rate_hz"] + 1.0
+        assert row["rtt_ms"]["median"] >= row["link_rtt_ms"]["median"]
+    assert dev["radio"] is None
     rows = list(csv.DictReader(table_csv.open()))
-    assert [r["received"] for r in rows] == ["100", "100"]
+    assert [r["rate_hz"] for r in rows] == ["20.0", "50.0"]
     if plot:  # the optional extra: `make test` installs it, so CI draws the figure
         assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     echo.send_signal(signal.SIGINT)
     _, echo_err = echo.communicate(timeout=10)
     assert echo.returncode == 0
+    assert "0 datagrams echoed, " in echo_err and "feedback frames sent to 1 peer" in echo_err
+
+
+def test_latency_test_echo_protocol_against_flyer_echo(echo_server, tmp_path):
+    echo, port = echo_server
+    out = tmp_path / "echo.json"
+    code = main(["latency-test", "--link", f"udp:127.0.0.1:{port}", "--rates", "50,100",
+                 "--count", "100", "--warmup", "0", "--reply-size", "0", "--json", str(out)])
+    assert code == 0
+    (dev,) = json.loads(out.read_text())["devices"]
+    assert dev["protocol"] == "echo"
+    for row in dev["rows"]:
+        assert row["sent"] == row["received"] == 100 and row["loss_pct"] == 0.0
+    echo.send_signal(signal.SIGINT)
+    _, echo_err = echo.communicate(timeout=10)
     assert "200 datagrams echoed to 1 peer" in echo_err
 
 
 def test_loopback_radio_gives_a_radio_round_trip(tmp_path):
     out = tmp_path / "radio.json"
-    code = main(["latency-test", "--rates", "10,40", "--count", "25", "--json", str(out)])
+    code = main(["latency-test", "--rates", "10,40", "--seconds", "3", "--warmup", "1",
+                 "--json", str(out)])  # fmt: skip
+    assert code == 0
+    (dev,) = json.loads(out.read_text())["devices"]
+    assert dev["link"] == "loopback-radio" and dev["name"] == "sik"
+    assert dev["radio"]["window_ms"] == pytest.approx(113.376)
+    for row in dev["rows"]:
+        assert row["sent"] == round(3 * row["rate_hz"]) and row["loss_pct"] == 0.0
+        # the TDM windows, on the radio model's own clock: tens to a few hundred ms
+        assert 20 < row["rtt_ms"]["median"] < 400
+        assert row["radio"]["dropped"] == 0
+
+
+def test_loopback_radio_feedback_saturates_the_downlink_at_60_hz(tmp_path):
+    """56-byte feedback at 60 Hz is 3360 B/s against a stock SiK's 2859: the air radio's
+    buffer fills in the warm-up, then drops; commands (21 B, 1260 B/s) all get there;
+    the round trip stays bounded by the idle one plus the buffer's drain time."""
+    out = tmp_path / "sat.json"
+    code = main(["latency-test", "--rates", "5,60", "--seconds", "6", "--warmup", "5",
+                 "--json", str(out)])  # fmt: skip
+    assert code == 0
+    (dev,) = json.loads(out.read_text())["devices"]
+    idle, sat = dev["rows"]
+    print(idle["rtt_ms"], sat["rtt_ms"], sat["uplink"], sat["downlink"], dev["queue_check"])
+    assert idle["loss_pct"] == 0.0 and idle["radio"]["dropped"] == 0
+    assert sat["uplink"]["lost"] == 0
+    assert sat["downlink"]["loss_pct"] > 10 and sat["loss_pct"] > 5
+    assert sat["radio"]["buffer_dropped"] > 0
+    assert sat["radio"]["max_queue_down_bytes"] > dev["radio"]["buffer_bytes"] - 56
+    check = dev["queue_check"]
+    assert check["within"], check
+    assert abs(sat["rtt_trend"]["growth_ms"]) < 100  # full and steady, not growing
+
+
+def test_three_devices_in_one_run(tmp_path):
+    out, png = tmp_path / "fig11.json", tmp_path / "fig11.png"
+    plot = ["--plot", str(png)] if importlib.util.find_spec("matplotlib") else []
+    code = main(["latency-test", "--radio", "sik,xbee-pro,xbee-wifi", "--rates", "30",
+                 "--seconds", "2", "--warmup", "1", "--json", str(out), *plot])  # fmt: skip
     assert code == 0
     result = json.loads(out.read_text())
-    assert result["link"] == "loopback-radio"
-    assert result["radio"]["window_ms"] == pytest.approx(113.376)
-    for row in result["rows"]:
-        assert row["received"] == 25 and row["loss_pct"] == 0.0
-        # the TDM windows: tens to a couple of hundred ms, nothing like a socket's 0.1 ms
-        assert 20 < row["rtt_ms"]["median"] < 300
-        assert row["radio"]["dropped"] == 0
+    assert [d["name"] for d in result["devices"]] == ["sik", "xbee-pro", "xbee-wifi"]
+    assert result["paper"]["xbee_wifi_lowest_ms"] == 56.5
+    med = {d["name"]: d["rows"][0]["rtt_ms"]["median"] for d in result["devices"]}
+    # TDM windows cost the SiK radio most; the Wi-Fi module has no serial line at the laptop
+    assert med["xbee-wifi"] < med["xbee-pro"] < med["sik"], med
+    if plot:
+        assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
 
 def test_loopback_radio_overload_shows_in_the_result(tmp_path):
     out = tmp_path / "over.json"
-    code = main(["latency-test", "--rates", "60", "--count", "90", "--size", "200",
-                 "--json", str(out)])  # fmt: skip
+    code = main(["latency-test", "--rates", "60", "--count", "90", "--warmup", "0",
+                 "--size", "200", "--reply-size", "0", "--json", str(out)])  # fmt: skip
     assert code == 0
-    (row,) = json.loads(out.read_text())["rows"]
+    (row,) = json.loads(out.read_text())["devices"][0]["rows"]
     # 12 kB/s offered each way to a radio that carries under 3 kB/s
     assert row["radio"]["max_queue_bytes"] > 1500
     assert row["radio"]["buffer_dropped"] > 0 and row["loss_pct"] > 30
@@ -103,7 +162,13 @@ def test_loopback_radio_overload_shows_in_the_result(tmp_path):
         (["--rates", "5,abc"], "--rates: 'abc' is not a number"),
         (["--rates", "0"], "--rates: each rate must be in (0, 1000] Hz"),
         (["--count", "0"], "--count: must be 1..1000000"),
-        (["--size", "5"], "--size: must be 18..255 bytes"),
+        (["--size", "5"], "--size: must be 21..255 bytes"),
+        (["--size", "5", "--reply-size", "0"], "--size: must be 18..255 bytes"),
+        (["--reply-size", "10"], "--reply-size: 0 (echo) or 30..255 bytes"),
+        (["--seconds", "0"], "--seconds: must be in (0, 3600]"),
+        (["--radio", "sik,foo"], "radio: unknown radio 'foo'"),
+        (["--radio", "xbee-wifi", "--max-window-ms", "33"], "--max-window-ms: no such setting"),
+        (["--link", "udp:127.0.0.1:9", "--radio", "sik"], "--radio: only with --link"),
         (["--loss-pct", "150"], "radio: loss must be 0..100 %"),
         (["--air-rate-kbps", "1", "--max-window-ms", "5"], "cannot hold one packet"),
         (["--json", "/nonexistent/dir/x.json"], "--json /nonexistent/dir/x.json: no such"),
@@ -175,7 +240,8 @@ async def test_serial_loopback_plug_on_a_pseudo_terminal():
     try:
         spec = parse_link(f"serial:{os.ttyname(slave)}:115200")
         assert spec == LinkSpec("serial", device=os.ttyname(slave), baud=115200)
-        result = await run_sweep(spec, [50.0], 40, 30)
+        plan = SweepPlan([50.0], size=30, reply_size=0, warmup_s=0, count=40)
+        result = await run_sweep(spec, plan)
     finally:
         loop.remove_reader(master)
         os.close(master)
