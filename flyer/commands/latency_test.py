@@ -539,8 +539,8 @@ def write_plot(result: dict[str, Any], path: Path, pyplot: Any) -> None:
     ax.annotate(f"paper: XBee Wi-Fi lowest, {PAPER['xbee_wifi_lowest_ms']} ms",
                 (ax.get_xlim()[1], PAPER["xbee_wifi_lowest_ms"]), ha="right", va="bottom",
                 fontsize=7)  # fmt: skip
-    ax.annotate("paper: 30 Hz chosen", (PAPER["chosen_hz"], ax.get_ylim()[1]), ha="left",
-                va="top", fontsize=7, rotation=90)  # fmt: skip
+    ax.annotate(" paper: 30 Hz chosen", (PAPER["chosen_hz"], ax.get_ylim()[0]), ha="right",
+                va="bottom", fontsize=7, rotation=90)  # fmt: skip
     ax2.plot([PAPER["chosen_hz"]], [PAPER["sik_loss_100m_pct"]], "k*", markersize=9,
              label=f"paper Table II: 3DR {PAPER['sik_loss_100m_pct']} % at 100 m")
     ax2.plot([PAPER["chosen_hz"]], [PAPER["xbee_pro_loss_100m_pct"]], "kx", markersize=8,
