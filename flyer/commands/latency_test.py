@@ -166,7 +166,8 @@ class ProbeLink:
 
                 far_end = FeedbackFarEnd() if self.reply_size else None  # else: a plug
                 self.relay = RadioRelay(self.radio_params, air_peer=None, radio_status_s=None,
-                                        far_end=far_end, on_delivery=self._model_delivery)
+                                        far_end=far_end, on_delivery=self._model_delivery,
+                                        coalesce=False)  # fmt: skip
                 self._relay_task = asyncio.create_task(self.relay.run(), name="radio")
                 waiter = asyncio.ensure_future(self.relay.ready.wait())
                 await asyncio.wait({waiter, self._relay_task},

@@ -348,10 +348,15 @@ class RadioRelay:
     kernel received it (flyer.latency.stamped), not when the loop got round to it, and
     the model runs on its own event times, so a late timer delivers what was due and
     the model is where it would be; nothing accumulates. What lateness remains is the
-    loop's own, on the way out (a frame due at t leaves when the loop next runs).
+    loop's own, on the way out (a frame due at t leaves when the loop next runs). With
+    `coalesce`, the frames that leave one end together go in one datagram (up to
+    COALESCE_BYTES), as a serial reader gets them in one read: a late reader (asyncio
+    reads one datagram a loop iteration) then catches up in one read, not one a turn.
+    MAVLink over UDP allows several frames a datagram.
     """
 
     MAX_DATAGRAM_BYTES = 2048  # MAVLink frames are at most 280 bytes
+    COALESCE_BYTES = 1400  # under a loopback or Ethernet MTU
 
     def __init__(
         self,
@@ -364,8 +369,10 @@ class RadioRelay:
         clock: Callable[[], float] | None = None,
         far_end: FarEnd | None = None,
         on_delivery: Callable[[Delivery], None] | None = None,
+        coalesce: bool = True,
     ) -> None:
         self.params = params
+        self.coalesce = coalesce
         self.ground_host, self._ground_port = ground_host, ground_port
         self.air_peer = air_peer
         self.radio_status_s = radio_status_s
@@ -451,13 +458,22 @@ class RadioRelay:
             if end == GROUND:
                 self._ground_client = addr
             pair.offer(end, data, t_s)
+        out: tuple[list[bytes], list[bytes]] = ([], [])
         for d in pair.advance(self._now()):
             if self.on_delivery is not None:
                 self.on_delivery(d)
-            if d.end == GROUND and self._ground is not None and self._ground_client:
-                self._ground.sendto(d.data, self._ground_client)
-            elif d.end == AIR and self._air is not None:
-                self._air.sendto(d.data)
+            batch = out[d.end]
+            if (self.coalesce and batch
+                    and len(batch[-1]) + len(d.data) <= self.COALESCE_BYTES):  # fmt: skip
+                batch[-1] += d.data
+            else:
+                batch.append(bytes(d.data))
+        if self._ground is not None and self._ground_client:
+            for data in out[GROUND]:
+                self._ground.sendto(data, self._ground_client)
+        if self._air is not None:
+            for data in out[AIR]:
+                self._air.sendto(data)
         due_s = pair.next_event_s()
         if due_s < self._timer_at_s or self._timer is None:
             if self._timer is not None:

@@ -214,7 +214,7 @@ class _Client(asyncio.DatagramProtocol):
 
 
 async def test_relay_loops_frames_back_with_the_radio_round_trip():
-    relay = RadioRelay(RadioParams(seed=2), air_peer=None, radio_status_s=None)
+    relay = RadioRelay(RadioParams(seed=2), air_peer=None, radio_status_s=None, coalesce=False)
     task = asyncio.create_task(relay.run())
     await asyncio.wait_for(relay.ready.wait(), 2)
     loop = asyncio.get_running_loop()
@@ -277,3 +277,37 @@ async def test_relay_reports_radio_status_as_the_radio():
     assert msg.get_type() == "RADIO_STATUS"
     assert (msg.get_srcSystem(), msg.get_srcComponent()) == (51, 68)
     assert 0 <= msg.txbuf <= 100
+
+
+async def test_relay_puts_frames_that_leave_together_in_one_datagram():
+    """A SiK window delivers frames in a burst; as one serial read would, they arrive in
+    one datagram, so a reader that takes one datagram a loop turn is not left behind."""
+    loop = asyncio.get_running_loop()
+    vehicle_t, vehicle = await loop.create_datagram_endpoint(
+        _Client, local_addr=("127.0.0.1", 0)
+    )
+    vehicle_port = vehicle_t.get_extra_info("sockname")[1]
+    relay = RadioRelay(RadioParams(), air_peer=("127.0.0.1", vehicle_port), radio_status_s=None)
+    task = asyncio.create_task(relay.run())
+    await asyncio.wait_for(relay.ready.wait(), 2)
+    gcs_t, _ = await loop.create_datagram_endpoint(
+        _Client, remote_addr=("127.0.0.1", relay.ground_port)
+    )
+    mav = mavlink2.MAVLink(None, srcSystem=255, srcComponent=190)
+    try:
+        for seq in range(8):  # one burst: they share a packet and leave the air radio together
+            mav.seq = seq
+            gcs_t.sendto(mav.heartbeat_encode(6, 8, 0, 0, 4).pack(mav))
+        for _ in range(150):
+            if sum(len(mavlink2.MAVLink(None).parse_buffer(d) or []) for d, _ in vehicle.got) >= 8:
+                break
+            await asyncio.sleep(0.02)
+    finally:
+        gcs_t.close()
+        vehicle_t.close()
+        task.cancel()
+        await asyncio.gather(task, return_exceptions=True)
+    frames = [m for d, _ in vehicle.got for m in (mavlink2.MAVLink(None).parse_buffer(d) or [])]
+    assert [m.get_type() for m in frames] == ["HEARTBEAT"] * 8
+    assert [m.get_seq() for m in frames] == list(range(8))
+    assert len(vehicle.got) < 8  # fewer datagrams than frames
