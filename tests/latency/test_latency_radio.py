@@ -280,8 +280,8 @@ async def test_relay_reports_radio_status_as_the_radio():
 
 
 async def test_relay_puts_frames_that_leave_together_in_one_datagram():
-    """A SiK window delivers frames in a burst; as one serial read would, they arrive in
-    one datagram, so a reader that takes one datagram a loop turn is not left behind."""
+    """Frames a late loop finds due together go out in one datagram, as one serial read
+    would get them, so a reader that takes one datagram a loop turn is not left behind."""
     loop = asyncio.get_running_loop()
     vehicle_t, vehicle = await loop.create_datagram_endpoint(
         _Client, local_addr=("127.0.0.1", 0)
@@ -298,6 +298,8 @@ async def test_relay_puts_frames_that_leave_together_in_one_datagram():
         for seq in range(8):  # one burst: they share a packet and leave the air radio together
             mav.seq = seq
             gcs_t.sendto(mav.heartbeat_encode(6, 8, 0, 0, 4).pack(mav))
+        await asyncio.sleep(0.02)  # the relay takes them in
+        time.sleep(0.5)  # the loop stops; the radio's round comes and goes meanwhile
         for _ in range(150):
             if sum(len(mavlink2.MAVLink(None).parse_buffer(d) or []) for d, _ in vehicle.got) >= 8:
                 break
