@@ -314,7 +314,7 @@ async def run_sweep(
                 if not await _send_one(link, step, tag, rate, seq, plan, stop):
                     break
                 if seq % max(1, round(5 * rate)) == 0 and seq:
-                    say(f"{who}    {seq}/{warm + steady} sent, {len(step._back)} back")
+                    say(f"{who}    {seq}/{warm + steady} sent, {step.answered} back")
             if before is None:
                 before = _radio_snapshot(link)
             await _drain(step, stop)
@@ -537,11 +537,6 @@ def write_plot(result: dict[str, Any], path: Path, pyplot: Any) -> None:
     for a in (ax, ax2):
         a.axvline(PAPER["chosen_hz"], color="grey", linestyle=":", linewidth=1)
     ax.axhline(PAPER["xbee_wifi_lowest_ms"], color="black", linestyle=":", linewidth=1)
-    ax.annotate(f"paper: XBee Wi-Fi lowest, {PAPER['xbee_wifi_lowest_ms']} ms",
-                (ax.get_xlim()[1], PAPER["xbee_wifi_lowest_ms"]), ha="right", va="bottom",
-                fontsize=7)  # fmt: skip
-    ax.annotate(" paper: 30 Hz chosen", (PAPER["chosen_hz"], ax.get_ylim()[0]), ha="right",
-                va="bottom", fontsize=7, rotation=90)  # fmt: skip
     ax2.plot([PAPER["chosen_hz"]], [PAPER["sik_loss_100m_pct"]], "k*", markersize=9,
              label=f"paper Table II: 3DR {PAPER['sik_loss_100m_pct']} % at 100 m")
     ax2.plot([PAPER["chosen_hz"]], [PAPER["xbee_pro_loss_100m_pct"]], "kx", markersize=8,
@@ -554,6 +549,12 @@ def write_plot(result: dict[str, Any], path: Path, pyplot: Any) -> None:
     ax.set_yticks(ticks, [f"{t:g}" for t in ticks])
     ax.minorticks_off()
     ax.grid(True, which="major", alpha=0.3)
+    # labels placed in axes fractions along one axis, data along the other
+    ax.text(0.99, PAPER["xbee_wifi_lowest_ms"], f"paper: XBee Wi-Fi lowest, "
+            f"{PAPER['xbee_wifi_lowest_ms']} ms", transform=ax.get_yaxis_transform(),
+            ha="right", va="bottom", fontsize=7)  # fmt: skip
+    ax.text(PAPER["chosen_hz"], 0.02, "paper: 30 Hz chosen ", transform=ax.get_xaxis_transform(),
+            ha="right", va="bottom", fontsize=7, rotation=90)  # fmt: skip
     ax.legend(fontsize=6.5, loc="upper left", ncol=2, framealpha=0.8)
     ax2.set_xlabel("emission frequency of commands and feedback (Hz)")
     ax2.set_ylabel("packets lost (%)")

@@ -82,6 +82,11 @@ class SweepStep:
         return sum(1 for s in self._back if s >= self.steady_from_seq)
 
     @property
+    def answered(self) -> int:
+        """Commands back (echo) or carried back by a feedback frame (feedback), any phase."""
+        return len(self._back)
+
+    @property
     def last_seq(self) -> int:
         return max(self._sent_ns, default=-1)
 
