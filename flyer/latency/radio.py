@@ -29,9 +29,12 @@ listen-before-talk, duty cycle, opportunistic resend, RTS/CTS flow control, and 
 itself (RADIO_STATUS rssi and noise are nominal constants).
 
 `SikRadioPair` is pure: `offer(end, frame, now_s)` and `advance(now_s)` take the time;
-nothing reads a clock. `RadioRelay` is its asyncio adapter: a UDP relay on loopback
-between flyer and the simulated vehicle, or with its far end looped back (a loopback
-plug on the air radio) for `flyer latency-test --link loopback-radio`.
+nothing reads a clock. What every radio model shares (serial ports, buffers, the far
+end) is in flyer.latency.pair; the XBees are in flyer.latency.xbee; `make_pair` picks the
+model for a parameter set. `RadioRelay` is the asyncio adapter of any of them: a UDP
+relay on loopback between flyer and the simulated vehicle, or with an emulated far end
+(the paper's feedback, or a loopback plug on the air radio) for `flyer latency-test
+--link loopback-radio`.
 """
 
 from __future__ import annotations
