@@ -5,6 +5,10 @@ Unknown keys are errors everywhere: a typo in a field config must never pass sil
 wrong type, out-of-range or non-finite value) into `ConfigError`, whose `problems` are
 one line each, prefixed with the YAML path of the field (or the file, for problems of
 the file itself). docs/config.md lists every key.
+
+The config is the bottom layer: this module imports nothing from flyer, and every layer
+above takes its frozen section from here (the link URL type and the constants that
+validators share with the code they protect live here for that reason).
 """
 
 from __future__ import annotations
@@ -13,6 +17,7 @@ import difflib
 import math
 import re
 import stat
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Annotated, Any, Literal
 
@@ -28,15 +33,85 @@ from pydantic import (
 )
 from pydantic_core import PydanticCustomError
 
-from flyer.link.url import LinkUrl, parse_link_url
-
 G_MPS2 = 9.81
 # Eq. 5's outer tan stays this far below pi/2 (flyer.mapping.fixed_wing uses the same).
 MAX_TURN_ARG_RAD = 0.98 * math.pi / 2
 # |vz| may use at most this share of the speed (flyer.mapping.fixed_wing clips there).
 MAX_CLIMB_SHARE = 0.95
+# Vertical band under the geofence ceiling where the fence pushes down (m); used by
+# flyer.safety.envelope and by the floor-below-ceiling check.
+CEILING_MARGIN_M = 10.0
+# Keys on flyer's terminal beside safety.kill_key (flyer.safety.kill_switch).
+RELEASE_KEY = "r"
+RECENTRE_KEY = "c"
 # A config is a page of text; anything bigger is the wrong file (or /dev/zero).
 MAX_FILE_BYTES = 1 << 20
+
+# ---------------------------------------------------------------- link URLs (no I/O)
+
+Scheme = Literal["udpin", "udpout", "tcp", "tcpin", "serial", "sim"]
+
+_FORMS = (
+    "udpin:HOST:PORT, udpout:HOST:PORT, tcp:HOST:PORT, tcpin:HOST:PORT, "
+    "serial:DEVICE:BAUD or sim"
+)
+
+
+@dataclass(frozen=True, slots=True)
+class LinkUrl:
+    """A parsed link address (also importable as flyer.link.url.LinkUrl).
+
+    udpin listens and answers the last sender; udpout sends to HOST:PORT; tcp connects;
+    tcpin listens for one client at a time (what the simulated vehicle offers, like
+    ArduPilot SITL's port 5760); serial opens DEVICE at BAUD; sim is the embedded
+    simulated vehicle.
+    """
+
+    scheme: Scheme
+    host: str = ""
+    port: int = 0
+    device: str = ""
+    baud: int = 0
+
+    def __str__(self) -> str:
+        if self.scheme == "sim":
+            return "sim"
+        if self.scheme == "serial":
+            return f"serial:{self.device}:{self.baud}"
+        return f"{self.scheme}:{self.host}:{self.port}"
+
+
+def parse_link_url(text: str) -> LinkUrl:
+    """Parse `text`; raise ValueError with a one-line reason a person can act on."""
+    if not isinstance(text, str):
+        raise ValueError(f"must be a link URL ({_FORMS}), got {text!r}")
+    text = text.strip()
+    if text == "sim":
+        return LinkUrl("sim")
+    scheme, sep, rest = text.partition(":")
+    if not sep or scheme not in ("udpin", "udpout", "tcp", "tcpin", "serial"):
+        raise ValueError(f"must be one of {_FORMS}, got {text!r}")
+    # The last ':' splits off the port or baud, so device paths and IPv6 hosts survive.
+    head, sep, tail = rest.rpartition(":")
+    if not sep or not head:
+        what = "DEVICE:BAUD" if scheme == "serial" else "HOST:PORT"
+        raise ValueError(f"{scheme} needs {what}, got {text!r}")
+    try:
+        number = int(tail)
+    except ValueError:
+        what = "baud rate" if scheme == "serial" else "port"
+        raise ValueError(f"{what} must be an integer, got {tail!r} in {text!r}") from None
+    if scheme == "serial":
+        if number <= 0 or number > 10_000_000:
+            raise ValueError(f"baud rate must be positive, got {number} in {text!r}")
+        return LinkUrl("serial", device=head, baud=number)
+    if not 0 <= number <= 65535:
+        raise ValueError(f"port must be 0..65535, got {number} in {text!r}")
+    host = head.strip("[]")
+    return LinkUrl(scheme, host=host, port=number)  # type: ignore[arg-type]
+
+
+# ---------------------------------------------------------------- the schema
 
 _LINK_EXAMPLES = "'udpin:0.0.0.0:14550', 'tcp:127.0.0.1:5760', 'serial:/dev/ttyUSB0:57600' or 'sim'"
 
@@ -563,8 +638,6 @@ def _cross_checks(cfg: Config) -> list[str]:
             f"latency.timesync_hz: must be at most vehicle.rate_hz "
             f"({_num(cfg.vehicle.rate_hz)}), got {_num(cfg.latency.timesync_hz)}"
         )
-    from flyer.safety.kill_switch import RECENTRE_KEY, RELEASE_KEY
-
     key = cfg.safety.kill_key
     if not key.isprintable() or key.isspace() or key.lower() in (RELEASE_KEY, RECENTRE_KEY):
         problems.append(

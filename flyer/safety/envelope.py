@@ -16,12 +16,9 @@ import math
 from dataclasses import dataclass, replace
 from enum import StrEnum
 
-from flyer.config import SafetyConfig
+from flyer.config import CEILING_MARGIN_M, SafetyConfig  # the ceiling's push band (m)
 from flyer.mapping.floor import floor_repulsion_mps
 from flyer.messages import VelocityCommand
-
-# Vertical band under the ceiling where a downward push grows (m).
-CEILING_MARGIN_M = 10.0
 
 
 class Fence(StrEnum):

@@ -16,8 +16,9 @@ import termios
 import tty
 from collections.abc import Callable
 
-RELEASE_KEY = "r"
-RECENTRE_KEY = "c"
+# defined beside safety.kill_key, whose validator keeps it off these keys
+from flyer.config import RECENTRE_KEY as RECENTRE_KEY
+from flyer.config import RELEASE_KEY as RELEASE_KEY
 
 
 async def watch_terminal_keys(keys: dict[str, Callable[[], None]]) -> None:
