@@ -236,7 +236,10 @@ def test_data_problems(data: Any, want: str) -> None:
 
 def test_the_bank_check_follows_speed_and_yaw_gain() -> None:
     assert config_from_data({"controller": {"max_bank_deg": 48.4}}).controller.max_bank_deg == 48.4
-    assert config_from_data({"controller": {"max_bank_deg": 60, "speed_mps": 25}})
+    assert config_from_data({"controller": {"max_bank_deg": 60, "speed_mps": 25},
+                             # what flying at 25 m/s takes of the envelope and the fan
+                             "safety": {"max_speed_mps": 25, "geofence_margin_m": 50},
+                             "feedback": {"fan": {"full_speed_mps": 25}}})
     # A broken speed is reported once, as itself, not again through the bank.
     assert problems_of_data({"controller": {"speed_mps": "x", "max_bank_deg": 85}}) == [
         "controller.speed_mps: must be a number, got 'x'"
@@ -254,23 +257,23 @@ def _load_text(tmp_path: Path, text: str) -> Config:
 
 def test_yaml_12_floats_are_numbers(tmp_path: Path) -> None:
     # PyYAML alone reads 1e1 and 2.5e-1 as strings (YAML 1.1 wants 1.0e+1).
-    cfg = _load_text(tmp_path, "safety:\n  floor_m: 1e1\n  floor_gain_per_s: 2.5e-1\n")
+    cfg = _load_text(tmp_path, "safety:\n  floor_m: 1e1\n  floor_gain_per_s: 5e-1\n")
     assert cfg.safety.floor_m == 10.0
-    assert cfg.safety.floor_gain_per_s == 0.25
+    assert cfg.safety.floor_gain_per_s == 0.5
     # ...and the loader does not leak that into PyYAML's own SafeLoader.
     assert yaml.safe_load("a: 1e1") == {"a": "1e1"}
 
 
 def test_merge_keys_are_not_duplicates(tmp_path: Path) -> None:
-    cfg = _load_text(tmp_path, "safety:\n  <<: {floor_m: 10, floor_max_mps: 3}\n  floor_m: 30\n")
-    assert cfg.safety.floor_m == 30.0
-    assert cfg.safety.floor_max_mps == 3.0
+    cfg = _load_text(tmp_path, "safety:\n  <<: {floor_m: 10, floor_max_mps: 5}\n  floor_m: 15\n")
+    assert cfg.safety.floor_m == 15.0
+    assert cfg.safety.floor_max_mps == 5.0
 
 
 def test_a_utf8_bom_is_fine(tmp_path: Path) -> None:
     path = tmp_path / "bom.yaml"
-    path.write_bytes(b"\xef\xbb\xbfsafety:\n  floor_m: 25\n")
-    assert load_config(path).safety.floor_m == 25.0
+    path.write_bytes(b"\xef\xbb\xbfsafety:\n  floor_m: 15\n")
+    assert load_config(path).safety.floor_m == 15.0
 
 
 def test_an_explicit_empty_mapping_takes_every_default(tmp_path: Path) -> None:
@@ -493,6 +496,7 @@ PROCESS_CASES = [
     "duplicate_key", "top_list", "python_tag", "tabs", "many_problems",
     "generated:missing", "generated:directory", "generated:empty", "generated:binary_junk",
     "generated:latin1", "generated:fifo", "generated:deeply_nested",
+    "cross_floor_above_ceiling", "cross_pilot_outside_fence",
 ]
 
 
@@ -540,3 +544,57 @@ def test_cli_process_accepts_the_shipped_configs(path: Path) -> None:
     assert run.returncode == 0, run.stderr
     (summary,) = run.stdout.splitlines()
     assert summary.startswith(f"{path}: OK")
+
+
+# ------------------------------------------------------------------ cross-field checks
+# tests/config/bad/cross_*.yaml: settings that are each valid but contradict another.
+
+CROSS = [p for p in BAD if p.stem.startswith("cross_")]
+_YAML_PATH = re.compile(r"\b[a-z_]+(?:\.[a-z_0-9]+)+\b")
+
+
+@pytest.mark.parametrize("path", CROSS, ids=lambda p: p.stem)
+def test_each_contradiction_names_both_yaml_paths(path: Path) -> None:
+    from flyer.config import _all_paths
+
+    schema = set(_all_paths(Config))
+    for line in expected_in(path):
+        named = {m for m in _YAML_PATH.findall(line) if m in schema}
+        assert len(named) >= 2, line
+
+
+def test_the_corpus_has_the_contradictions_of_issue_12() -> None:
+    assert len(CROSS) >= 15
+    stems = {p.stem for p in CROSS}
+    assert {"cross_floor_above_ceiling", "cross_takeoff_below_floor",
+            "cross_pilot_outside_fence", "cross_gimbal_pitch_range"} <= stems
+
+
+def test_a_config_built_in_code_is_cross_checked_too() -> None:
+    from pydantic import ValidationError
+
+    floor = re.escape("safety.floor_m: must be at least 13 m below")
+    with pytest.raises(ValidationError, match=floor):
+        Config.model_validate({"safety": {"floor_m": 80, "geofence_ceiling_m": 60}})
+
+
+def test_contradictions_wait_for_the_fields_themselves() -> None:
+    # a field that is wrong by itself is reported alone, not again as a contradiction
+    assert problems_of_data({"safety": {"floor_m": -1, "geofence_ceiling_m": 5}}) == [
+        "safety.floor_m: must be at least 0, got -1"
+    ]
+
+
+def test_the_pilots_course_is_checked_with_its_own_geometry() -> None:
+    from flyer.config import _figure8_reach_m
+    from flyer.sim.pilot import Figure8Path
+
+    for sep, radius, cn, ce in ((90, 32, 0, 60), (40, 30, -50, 10), (200, 20, 30, -80)):
+        cfg = Config().inputs.paddles.scripted.model_copy(update={
+            "separation_m": sep, "loop_radius_m": radius, "centre_north_m": cn,
+            "centre_east_m": ce})
+        path = Figure8Path(sep, radius, cn, ce)
+        far = max(math.hypot(*path.segments[i].at(a)[:2])
+                  for i in range(4) for a in [path.segments[i].length * k / 400
+                                               for k in range(401)])
+        assert far == pytest.approx(_figure8_reach_m(cfg), abs=0.05)
