@@ -35,12 +35,14 @@ def bench_config_data(
     rate_hz: float, link: str, devices: dict[str, str] | None, records_root: str
 ) -> dict[str, Any]:
     """configs/sim-devices.yaml with the rate, the vehicle's address and the ptys' paths;
-    the simulated vehicle arms and takes off fast (3 m, then the 20 m floor lifts it)
-    so the measurement starts within seconds."""
+    the simulated vehicle arms and takes off fast (3 m, over a floor lowered to 2.5 m as
+    the config's checks want; the pilot then climbs to its 25 m) so the measurement
+    starts within seconds."""
     data = yaml.safe_load(BASE_CONFIG.read_text())
     data["vehicle"]["link"] = link
     data["vehicle"]["rate_hz"] = rate_hz
     data["vehicle"]["auto_takeoff"].update(altitude_m=3.0, climb_rate_mps=8.0)
+    data.setdefault("safety", {})["floor_m"] = 2.5  # the takeoff altitude must be above it
     if devices is not None:
         data["inputs"]["paddles"]["serial"]["device"] = devices["paddles"]
         data["inputs"]["head"]["serial"]["device"] = devices["head"]
