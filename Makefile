@@ -4,7 +4,7 @@ VENV   := .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
 
-.PHONY: setup run run-angular test lint bench clean
+.PHONY: setup run run-angular test test-loaded lint bench clean
 
 $(STAMP): pyproject.toml
 	@command -v $(PYTHON) >/dev/null 2>&1 || { echo "need $(PYTHON) (or make PYTHON=python3)"; exit 2; }
@@ -27,6 +27,16 @@ run-angular: $(STAMP)
 test: $(STAMP)
 	$(BIN)/python -m pytest -n 3
 	$(BIN)/ruff check flyer tests benchmarks
+
+## The same suite with two CPU-bound processes beside it, as on a busy CI machine: a
+## test's verdict must not depend on load. The burners are killed when the suite ends
+## (pass, fail or Ctrl-C) and each stops by itself if this shell goes away.
+BURN := import os; p = os.getppid(); exec("while os.getppid() == p:\n sum(range(100000))")
+test-loaded: $(STAMP)
+	@$(BIN)/python -c '$(BURN)' & a=$$!; $(BIN)/python -c '$(BURN)' & b=$$!; \
+	trap 'kill $$a $$b 2>/dev/null' EXIT; trap 'exit 130' INT TERM; \
+	echo "test-loaded: two CPU-bound processes ($$a, $$b) beside the suite"; \
+	$(BIN)/python -m pytest -n 3 $(ARGS) && $(BIN)/ruff check flyer tests benchmarks
 
 lint: $(STAMP)
 	$(BIN)/ruff check flyer tests benchmarks

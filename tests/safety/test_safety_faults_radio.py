@@ -5,73 +5,124 @@ The daemon runs as `flyer run` does with `vehicle.link: sim` and `sim.radio.enab
 every byte either way crosses the radio model. Each case flies ~15 s of the scripted
 figure-8 and checks what the person and the vehicle would notice: the daemon lives, it
 measures the loss it is given, `telemetry_lost` engages exactly when a telemetry gap
-passes the 1 s timeout (gaps measured here, at the daemon's receive side), the vehicle
-obeys the setpoints that got through and flies the figure-8, and no other failsafe
-shows up in the summary.
+passes the 1 s timeout, the vehicle obeys the setpoints that got through and flies the
+figure-8, and no other failsafe shows up in the summary.
+
+The verdicts do not depend on how busy the machine is. Each flight has its own test,
+so its own event loop (and, under xdist, often its own process): seven daemons in one
+loop made every tick late on a loaded machine. And the checks are made against what
+the code observed, on its own clock: every tick's failsafe inputs (the daemon's
+`now_s`, the newest paddle sample's and telemetry's arrival), every telemetry packet
+and heartbeat at the daemon's receive side, every setpoint it sent, and the counters of
+the radio and the vehicle. A failsafe episode must start and end on the very ticks whose
+inputs call for it; a tick that comes late because the machine is busy moves the
+episode with it, and a scripted pilot that is not scheduled for 0.2 s is, for the
+daemon, lost input (it says so, and the test checks that it said it on those ticks).
 """
 
 import asyncio
+import bisect
 import contextlib
 import itertools
 import math
 import time
 from collections.abc import Callable
-from dataclasses import replace
+from dataclasses import dataclass, field, replace
 from typing import Any
 
+import pytest
 from pymavlink.dialects.v20 import ardupilotmega as mav
 
 from flyer.daemon import Daemon, Phase
 from flyer.latest import Latest
-from flyer.messages import PaddleSample
+from flyer.messages import PaddleSample, VelocityCommand
+from flyer.safety.failsafe import Action, FailsafeInputs, Failsafes
 from flyer.sim.vehicle import CopterMode
 
 TELEMETRY = ("ATTITUDE", "LOCAL_POSITION_NED", "GLOBAL_POSITION_INT")  # what resets the age
 FLIGHT_S = 15.0
 NAN_S = 2.0  # paddle samples with a NaN angle
+STEER_TIMEOUT_S = 120.0  # only a guard against a flight that never starts
+SUMMARY_ROUNDING_S = 0.0015  # the summary's times are rounded to 1 ms
+
+
+@dataclass
+class Observed:
+    """What the daemon saw and did, each on its own clock (time.monotonic)."""
+
+    ticks: list[tuple[FailsafeInputs, Action]] = field(default_factory=list)
+    sent: list[VelocityCommand] = field(default_factory=list)
+    arrivals: list[float] = field(default_factory=list)  # TELEMETRY packets received
+    heartbeats: list[tuple[float, int]] = field(default_factory=list)  # (t_rx_s, mode)
+    t_steer: float = math.nan
+    t_fault: float = math.nan
+    t_heal: float = math.nan
+
+
+class _ObservedFailsafes:
+    """The daemon's Failsafes, with every tick's inputs and decision kept."""
+
+    def __init__(self, real: Failsafes, seen: Observed) -> None:
+        self.real, self.seen = real, seen
+
+    def __getattr__(self, name: str) -> Any:
+        return getattr(self.real, name)
+
+    def update(self, x: FailsafeInputs) -> Action:
+        action = self.real.update(x)
+        self.seen.ticks.append((x, action))
+        return action
 
 
 async def _fly_through_radio(
-    cfg: Any, fault: Callable[[Daemon], Any] | None = None
-) -> tuple[Daemon, dict[str, Any], list[float], float, float]:
-    """Fly FLIGHT_S seconds after steering starts, with `fault(daemon)` injected half
-    way; returns daemon, summary, telemetry arrival times (monotonic s), when steering
-    started and when the fault was injected."""
+    cfg: Any, fault: Callable[[Daemon, Observed], Any] | None = None
+) -> tuple[Daemon, dict[str, Any], Observed]:
+    """Fly FLIGHT_S seconds after steering starts, with `fault(daemon, seen)` injected
+    half way; returns the daemon, its summary and what it observed."""
     daemon = Daemon(cfg)
-    arrivals: list[float] = []
-    on_packet = daemon._on_packet
+    seen = Observed()
+    daemon.failsafes = _ObservedFailsafes(daemon.failsafes, seen)  # type: ignore[assignment]
+    on_packet, send = daemon._on_packet, daemon._send
 
     def tap(msg: Any, t_rx_s: float) -> None:  # the daemon's own hook, observed
-        if msg.get_srcSystem() == cfg.vehicle.target_system and msg.get_type() in TELEMETRY:
-            arrivals.append(t_rx_s)
+        if msg.get_srcSystem() == cfg.vehicle.target_system:
+            if msg.get_type() in TELEMETRY:
+                seen.arrivals.append(t_rx_s)
+            elif msg.get_type() == "HEARTBEAT" and msg.get_srcComponent() == 1:
+                seen.heartbeats.append((t_rx_s, msg.custom_mode))
         on_packet(msg, t_rx_s)
 
+    def sent(cmd: VelocityCommand, sample: PaddleSample | None = None) -> None:
+        send(cmd, sample)
+        seen.sent.append(cmd)
+
     daemon._on_packet = tap  # type: ignore[method-assign]
+    daemon._send = sent  # type: ignore[method-assign]
     stop = asyncio.Event()
     task = asyncio.create_task(daemon.run(stop))
     try:
-        t_end = time.monotonic() + 40.0
+        t_end = time.monotonic() + STEER_TIMEOUT_S
         while daemon.phase != Phase.STEER:
             assert not task.done(), task.result()
             assert time.monotonic() < t_end, f"never steered: phase {daemon.phase}"
             await asyncio.sleep(0.05)
-        t_steer = time.monotonic()
+        seen.t_steer = time.monotonic()
         await asyncio.sleep(FLIGHT_S / 2)
-        t_fault = time.monotonic()
+        seen.t_fault = time.monotonic()
         if fault is not None:
             assert daemon.phase == Phase.STEER, daemon.phase
-            fault(daemon)
+            fault(daemon, seen)
         await asyncio.sleep(FLIGHT_S / 2)
         assert not task.done(), "the daemon ended on its own"
         stop.set()
-        summary = await asyncio.wait_for(task, 5.0)
+        summary = await asyncio.wait_for(task, 30.0)
     finally:
         stop.set()
         if not task.done():
             task.cancel()
             with contextlib.suppress(asyncio.CancelledError, Exception):
                 await task
-    return daemon, summary, arrivals, t_steer, t_fault
+    return daemon, summary, seen
 
 
 CASES = [(0, 0.0), (25, 0.0), (50, 0.0), (25, 2.5)]  # (radio loss %, telemetry blackout s)
@@ -85,30 +136,88 @@ def _radio_config(make_config: Callable[..., Any], loss_pct: float, seed: int) -
     )
 
 
-def _blackout(seconds: float) -> Callable[[Daemon], Any] | None:
+def _blackout(seconds: float) -> Callable[[Daemon, Observed], Any] | None:
     if not seconds:
         return None
-    return lambda d: d.sim.pause_telemetry(seconds)  # the vehicle sends nothing at all
+    return lambda d, _: d.sim.pause_telemetry(seconds)  # the vehicle sends nothing at all
 
 
-async def test_radio_loss_0_25_50_pct_is_measured_flown_through_and_failsafed_only_when_due(
-    make_config,
-):
-    """The four cases, and the safety pilot taking over through a lossy radio, fly at
-    once (five daemons, radios and vehicles on loopback: a fifth of the wall time); each
-    is checked on its own figures."""
-    cfgs = [_radio_config(make_config, loss, 5 + i) for i, (loss, _) in enumerate(CASES)]
-    takeover_cfg = _radio_config(make_config, TAKEOVER_LOSS_PCT, 11)
-    nan_cfg = _radio_config(make_config, 0, 12)
-    *flights, takeover, nan = await asyncio.gather(
-        *(_fly_through_radio(cfg, _blackout(b)) for cfg, (_, b) in zip(cfgs, CASES, strict=True)),
-        _fly_through_radio(takeover_cfg, lambda d: d.sim.set_mode_by_pilot(CopterMode.LOITER)),
-        _fly_through_radio(nan_cfg, _poison_paddles),
+# ------------------------------------------------------------------ episodes, as observed
+
+
+def _episodes(daemon: Daemon, summary: dict[str, Any], kind: str) -> list[tuple[float, float]]:
+    """(start, end) of the summary's episodes of `kind`, back on the monotonic clock."""
+    t0 = daemon.started_s
+    return [(t0 + f["started_s"], t0 + f["started_s"] + f["duration_s"])
+            for f in summary["failsafes"] if f["kind"] == kind]  # fmt: skip
+
+
+def _runs(seen: Observed, active: Callable[[FailsafeInputs], bool]) -> list[tuple[float, float]]:
+    """(first tick where `active`, first tick after where not) for each run of ticks;
+    a run still open at the end ends at nan."""
+    runs, start = [], math.nan
+    for x, _ in seen.ticks:
+        if active(x) and math.isnan(start):
+            start = x.now_s
+        elif not active(x) and not math.isnan(start):
+            runs.append((start, x.now_s))
+            start = math.nan
+    if not math.isnan(start):
+        runs.append((start, math.nan))
+    return runs
+
+
+def _same_episodes(reported: list[tuple[float, float]], due: list[tuple[float, float]]) -> bool:
+    if len(reported) != len(due):
+        return False
+    return all(
+        abs(rs - ds) < SUMMARY_ROUNDING_S and (math.isnan(de) or abs(re - de) < SUMMARY_ROUNDING_S)
+        for (rs, re), (ds, de) in zip(reported, due, strict=True)
     )
-    for cfg, (loss, blackout), flight in zip(cfgs, CASES, flights, strict=True):
-        _check(cfg, loss, blackout, *flight)
-    _check_takeover(takeover_cfg, *takeover)
-    _check_nan_paddles(nan_cfg, *nan)
+
+
+def _check_input_failsafes(cfg: Any, daemon: Daemon, summary: dict[str, Any],
+                           seen: Observed) -> None:  # fmt: skip
+    """input_lost and input_hover only on the ticks whose newest paddle sample was older
+    than their limits (a scripted pilot the machine did not schedule in time), and on
+    every such tick: the daemon's own ages, not a wall-clock guess."""
+    max_age_s, hover_s = cfg.inputs.paddles.max_age_s, cfg.safety.input_hover_s
+
+    def hover(x: FailsafeInputs) -> bool:
+        return x.steering and x.now_s - x.paddle_t_s > hover_s
+
+    def lost(x: FailsafeInputs) -> bool:
+        return x.steering and x.now_s - x.paddle_t_s > max_age_s and not hover(x)
+
+    for kind, due in (("input_hover", hover), ("input_lost", lost)):
+        reported = _episodes(daemon, summary, kind)
+        assert _same_episodes(reported, _runs(seen, due)), (kind, reported, _runs(seen, due))
+
+
+def _late_ticks(cfg: Any, seen: Observed) -> int:
+    age = cfg.inputs.paddles.max_age_s
+    return sum(x.steering and x.now_s - x.paddle_t_s > age for x, _ in seen.ticks)
+
+
+@pytest.mark.parametrize(("loss_pct", "blackout_s"), CASES, ids=[f"loss{loss}-blackout{b}"
+                                                                  for loss, b in CASES])
+async def test_radio_loss_0_25_50_pct_is_measured_flown_through_and_failsafed_only_when_due(
+    make_config, loss_pct: float, blackout_s: float,
+):
+    """Each case its own flight, in its own event loop; checked on its own figures."""
+    cfg = _radio_config(make_config, loss_pct, 5 + CASES.index((loss_pct, blackout_s)))
+    _check(cfg, loss_pct, blackout_s, *await _fly_through_radio(cfg, _blackout(blackout_s)))
+
+
+async def test_safety_pilot_takeover_through_a_lossy_radio(make_config):
+    cfg = _radio_config(make_config, TAKEOVER_LOSS_PCT, 11)
+    fault = lambda d, _: d.sim.set_mode_by_pilot(CopterMode.LOITER)  # noqa: E731
+    _check_takeover(cfg, *await _fly_through_radio(cfg, fault))
+
+
+async def test_nan_paddles_through_the_radio_fly_hands_level(make_config):
+    cfg = _radio_config(make_config, 0, 12)
+    _check_nan_paddles(cfg, *await _fly_through_radio(cfg, _poison_paddles))
 
 
 class _NanPaddles:
@@ -126,7 +235,7 @@ class _NanPaddles:
         return None if sample is None else replace(sample, left_deg=math.nan)
 
 
-def _poison_paddles(daemon: Daemon) -> None:
+def _poison_paddles(daemon: Daemon, seen: Observed) -> None:
     real = daemon.paddles
     daemon.paddles = _NanPaddles(real)  # type: ignore[assignment]
     daemon.rejected_before = daemon.hands.rejected_samples  # type: ignore[attr-defined]
@@ -134,86 +243,122 @@ def _poison_paddles(daemon: Daemon) -> None:
     def heal() -> None:
         daemon.rejected_during = daemon.hands.rejected_samples  # type: ignore[attr-defined]
         daemon.paddles = real
+        seen.t_heal = time.monotonic()
 
     asyncio.get_running_loop().call_later(NAN_S, heal)
 
 
-def _check_nan_paddles(
-    cfg: Any, daemon: Daemon, summary: dict[str, Any], arrivals: list[float],
-    t_steer: float, t_nan: float,
-) -> None:  # fmt: skip
+def _level(cmd: VelocityCommand) -> bool:
+    """Hands level: straight on at v = 12 m/s (Appendix A with zero roll and pitch)."""
+    return (cmd.yaw_rate_rps == 0.0 and cmd.vy_mps == 0.0
+            and abs(math.hypot(cmd.vx_mps, cmd.vz_up_mps) - 12.0) < 1e-3)  # fmt: skip
+
+
+def _check_nan_paddles(cfg: Any, daemon: Daemon, summary: dict[str, Any],
+                       seen: Observed) -> None:  # fmt: skip
     """NaN in the paddle samples for NAN_S: every setpoint stays finite, the drone flies
-    hands level (straight on at v) and the samples are counted as rejected; no failsafe
-    (they arrive on time); the person steers again once the sensor heals."""
-    vehicle = daemon.sim
+    hands level (straight on at v) and each poisoned sample the tick took is counted as
+    rejected; no failsafe (they arrive on time); the person steers again once healed."""
+    vehicle, t_nan, t_heal = daemon.sim, seen.t_fault, seen.t_heal
     rejected = daemon.rejected_during - daemon.rejected_before  # type: ignore[attr-defined]
-    figures = (f"NaN paddles for {NAN_S} s: {rejected} samples rejected by the hands "
-               f"mapping, failsafes {summary['failsafes']}")  # fmt: skip
+    max_age_s = cfg.inputs.paddles.max_age_s
+    poisoned = [x for x, action in seen.ticks if t_nan < x.now_s < t_heal
+                and action == Action.FLY and x.now_s - x.paddle_t_s <= max_age_s]
+    during = [c for c in seen.sent if t_nan + 0.4 < c.t_s < t_heal]
+    figures = (f"NaN paddles for {NAN_S} s: {len(poisoned)} ticks took a poisoned sample, "
+               f"{rejected} samples rejected by the hands mapping, {len(during)} setpoints "
+               f"sent in the window, failsafes {summary['failsafes']}")  # fmt: skip
     print(figures)
     assert all(
         math.isfinite(v)
         for r in vehicle.setpoints
         for v in (r.vx_mps, r.vy_mps, r.vz_mps, r.yaw_rate_rps)
     ), figures
-    during = [r for r in vehicle.setpoints if t_nan + 0.4 < r.t_rx_s < t_nan + NAN_S]
-    assert len(during) > 15 * (NAN_S - 0.4), figures
-    assert all(r.yaw_rate_rps == 0.0 and r.vy_mps == 0.0 for r in during), figures
-    assert all(abs(math.hypot(r.vx_mps, r.vz_mps) - 12.0) < 1e-3 for r in during), figures
-    assert rejected >= 0.8 * 30 * NAN_S, figures  # about every 30 Hz tick of it
-    assert summary["failsafes"] == [], figures
-    after = [r for r in vehicle.setpoints if r.t_rx_s > t_nan + NAN_S + 0.5]
+    assert during and all(_level(c) for c in during), figures
+    assert poisoned and rejected == len(poisoned), figures
+    kinds = {f["kind"] for f in summary["failsafes"]}
+    assert kinds <= {"input_lost", "input_hover", "telemetry_lost"}, figures
+    _check_input_failsafes(cfg, daemon, summary, seen)
+    assert _late_ticks(cfg, seen) == 0 or "input_lost" in kinds, figures
+    _check_telemetry_failsafe(cfg, daemon, summary, seen, figures)
+    after = [r for r in vehicle.setpoints if r.t_rx_s > t_heal + 0.5]
     assert after and any(abs(r.yaw_rate_rps) > 0.05 for r in after), figures
+    assert any(abs(c.yaw_rate_rps) > 0.05 for c in seen.sent if c.t_s > t_heal), figures
 
 
-def _check_takeover(
-    cfg: Any, daemon: Daemon, summary: dict[str, Any], arrivals: list[float],
-    t_steer: float, t_switch: float,
-) -> None:  # fmt: skip
+def _check_takeover(cfg: Any, daemon: Daemon, summary: dict[str, Any],
+                    seen: Observed) -> None:  # fmt: skip
     """The safety pilot flips to LOITER mid-flight, heartbeats crossing a 25 % lossy radio:
-    flyer sees it on the next heartbeat that gets through, stops steering, lists
-    `left_guided`, and never asks for GUIDED back."""
-    vehicle, t0 = daemon.sim, daemon.started_s
-    left = [f for f in summary["failsafes"] if f["kind"] == "left_guided"]
+    flyer sees it on the first heartbeat that gets through, stops steering on that tick,
+    lists `left_guided`, and never asks for GUIDED back."""
+    vehicle, t_switch = daemon.sim, seen.t_fault
+    left = _episodes(daemon, summary, "left_guided")
     figures = f"takeover at {TAKEOVER_LOSS_PCT} % loss: failsafes {summary['failsafes']}"
     assert len(left) == 1, figures
-    seen_after_s = t0 + left[0]["started_s"] - t_switch
-    print(f"{figures}; left_guided {seen_after_s:.3f} s after the switch")
-    # heartbeats at 1 Hz, each lost with p = 0.25: six in a row lost is 0.02 %
-    assert 0.0 < seen_after_s < 6.5, figures
-    assert {f["kind"] for f in summary["failsafes"]} <= {"left_guided", "telemetry_lost"}, figures
-    after = [r for r in vehicle.setpoints if r.t_rx_s > t_switch + seen_after_s + 0.5]
+    # the first heartbeat with the pilot's mode that reached flyer, on its receive clock
+    t_hb = next(t for t, mode in seen.heartbeats if t > t_switch and mode == CopterMode.LOITER)
+    ticks_after = [x.now_s for x, _ in seen.ticks if x.now_s >= t_hb]
+    (start, _), = left
+    print(f"{figures}; the LOITER heartbeat reached flyer {t_hb - t_switch:.3f} s after the "
+          f"switch, left_guided {start - t_hb:.3f} s after it")
+    assert not [t for t, mode in seen.heartbeats if t < t_switch and mode == CopterMode.LOITER]
+    # on the first or second tick after that heartbeat (the tick reads the mode it holds)
+    assert any(abs(start - t) < SUMMARY_ROUNDING_S for t in ticks_after[:2]), figures
+    kinds = {f["kind"] for f in summary["failsafes"]}
+    assert kinds <= {"left_guided", "telemetry_lost", "input_lost", "input_hover"}, figures
+    _check_input_failsafes(cfg, daemon, summary, seen)
+    # from then on flyer sends only zero velocity, and the vehicle in LOITER ignores all
+    after = [c for c in seen.sent if c.t_s > start + SUMMARY_ROUNDING_S]
     assert after, figures
-    assert all(r.vx_mps == r.vy_mps == r.vz_mps == r.yaw_rate_rps == 0.0 for r in after), figures
-    assert all(r.outcome == "not_guided" for r in after), figures
+    assert all(c.vx_mps == c.vy_mps == c.vz_up_mps == c.yaw_rate_rps == 0.0 for c in after)
+    received = [r for r in vehicle.setpoints if r.t_rx_s > t_switch]
+    assert received and all(r.outcome == "not_guided" for r in received), figures
+    last = vehicle.setpoints[-1]
+    assert last.vx_mps == last.vy_mps == last.vz_mps == last.yaw_rate_rps == 0.0, figures
     set_mode = [c for c in vehicle.commands
                 if c.t_rx_s > t_switch and c.command in (mav.MAV_CMD_DO_SET_MODE, 11)]  # fmt: skip
     assert set_mode == [] and vehicle.custom_mode == CopterMode.LOITER, figures
 
 
-def _check(
-    cfg: Any, loss_pct: float, blackout_s: float,
-    daemon: Daemon, summary: dict[str, Any], arrivals: list[float], t_steer: float,
-    t_fault: float,
-) -> None:  # fmt: skip
+def _check_telemetry_failsafe(cfg: Any, daemon: Daemon, summary: dict[str, Any],
+                              seen: Observed, figures: str) -> None:  # fmt: skip
+    """telemetry_lost when, and only when, the newest telemetry a tick had was older than
+    the timeout; and what each tick had is the last telemetry packet that had arrived."""
+    timeout_s = cfg.vehicle.telemetry_timeout_s
+    for x, _ in seen.ticks:
+        i = bisect.bisect_right(seen.arrivals, x.now_s)
+        newest = seen.arrivals[i - 1] if i else -math.inf
+        assert x.telemetry_t_s == newest, (x, newest, figures)
+    due = _runs(seen, lambda x: math.isfinite(x.telemetry_t_s)
+                and x.now_s - x.telemetry_t_s > timeout_s)  # fmt: skip
+    reported = _episodes(daemon, summary, "telemetry_lost")
+    assert _same_episodes(reported, due), (reported, due, figures)
+
+
+def _check(cfg: Any, loss_pct: float, blackout_s: float, daemon: Daemon,
+           summary: dict[str, Any], seen: Observed) -> None:  # fmt: skip
     vehicle, radio = daemon.sim, summary["radio_emulator"]
     timeout_s = cfg.vehicle.telemetry_timeout_s
+    arrivals = seen.arrivals
     gaps = [b - a for a, b in itertools.pairwise(arrivals)]
-    max_gap_s = max(gaps)
     kinds = [f["kind"] for f in summary["failsafes"]]
     up, down = radio["ground_to_air"], radio["air_to_ground"]
     up_lost = 100.0 * up["air_packets_lost"] / max(1, up["air_packets"])
     down_lost = 100.0 * down["air_packets_lost"] / max(1, down["air_packets"])
-    steer = [r for r in vehicle.setpoints if r.t_rx_s > t_steer + 1.0]
+    steer = [r for r in vehicle.setpoints if r.t_rx_s > seen.t_steer + 1.0]
     obeyed = [r for r in steer if r.obeyed]
+    sent = summary["commands_sent"]
     figures = (
         f"radio loss {loss_pct} %, blackout {blackout_s} s: "
         f"measured loss_pct {summary['loss_pct']} "
         f"(air packets lost up {up_lost:.1f} % of {up['air_packets']} / "
         f"down {down_lost:.1f} % of {down['air_packets']}), "
-        f"telemetry max gap {max_gap_s * 1e3:.0f} ms, gaps > {timeout_s} s: "
+        f"telemetry max gap {max(gaps) * 1e3:.0f} ms, gaps > {timeout_s} s: "
         f"{sum(g > timeout_s for g in gaps)}, failsafes {summary['failsafes']}, "
-        f"setpoints received {len(steer)} / obeyed {len(obeyed)} "
-        f"in {FLIGHT_S - 1:.0f} s, rtt {summary['rtt_ms']}"
+        f"setpoints sent {sent} / received {len(vehicle.setpoints)}, "
+        f"steering: received {len(steer)} / obeyed {len(obeyed)}, "
+        f"{len(seen.ticks)} ticks ({_late_ticks(cfg, seen)} with late paddles), "
+        f"rtt {summary['rtt_ms']}"
     )
     print(figures)
 
@@ -229,42 +374,28 @@ def _check(
     assert abs(up_lost - loss_pct) < tol_up and abs(down_lost - loss_pct) < tol_down, figures
     # flyer's own measure (the vehicle's MAVLink sequence gaps) follows the draw it got
     assert abs(summary["loss_pct"] - down_lost) < 7.0, figures
-    # telemetry_lost when, and only when, a gap passed the timeout: each long gap has an
-    # episode from (last arrival + timeout) to the next arrival, and each episode a gap
-    # (a 30 Hz tick of slack and a shared machine's scheduling either side)
-    t0 = daemon.started_s
-    episodes = [(t0 + f["started_s"], t0 + f["started_s"] + f["duration_s"])
-                for f in summary["failsafes"] if f["kind"] == "telemetry_lost"]  # fmt: skip
-    long_gaps = [(a, b) for a, b in itertools.pairwise(arrivals)
-                 if b - a > timeout_s + 0.15]  # fmt: skip
-    for a, b in long_gaps:
-        assert any(
-            0.0 <= start - (a + timeout_s) < 0.2 and -0.05 < end - b < 0.2
-            for start, end in episodes
-        ), (a, b, figures)
-    for start, end in episodes:
-        assert any(
-            b - a > timeout_s - 0.1 and a < start < b + 0.05
-            for a, b in itertools.pairwise(arrivals)
-        ), (start, end, figures)
-    if blackout_s:  # the blackout is one gap, one episode of about its length less 1 s
-        assert len(long_gaps) == len(episodes) == 1, figures
-        ((start, end),) = episodes
-        assert blackout_s - timeout_s - 0.3 < end - start < blackout_s - timeout_s + 0.5, figures
-        print(
-            f"blackout {blackout_s} s: telemetry_lost {start - long_gaps[0][0]:.3f} s after "
-            f"the last telemetry, for {end - start:.3f} s"
-        )
-    # nothing else was needed: the paddles are scripted, the figure-8 is inside the fence,
-    # nobody touched the mode switch
-    assert set(kinds) <= {"telemetry_lost"}, figures
-    # the setpoints that crossed the radio reached a vehicle in GUIDED that took them:
-    # about (100 - loss) % of 30 Hz
-    expected = 30.0 * (FLIGHT_S - 1.0) * (1.0 - loss_pct / 100.0)
-    assert 0.6 * expected < len(steer) < 1.3 * expected + 30, figures
-    assert len(obeyed) >= 0.95 * len(steer), figures
+    # telemetry_lost on exactly the ticks that were due, from the packets that arrived
+    _check_telemetry_failsafe(cfg, daemon, summary, seen, figures)
+    if blackout_s:  # the vehicle's silence is a gap past the timeout: an episode in it
+        (a, b), = [(a, b) for a, b in itertools.pairwise(arrivals) if a <= seen.t_fault + 0.5
+                   and b > seen.t_fault and b - a > timeout_s]  # fmt: skip
+        (start, end), = [(s, e) for s, e in _episodes(daemon, summary, "telemetry_lost")
+                         if a < s < b]  # fmt: skip
+        print(f"blackout {blackout_s} s: a telemetry gap of {b - a:.3f} s at flyer, "
+              f"telemetry_lost {start - a:.3f} s after the last telemetry, "
+              f"for {end - start:.3f} s")
+    # nothing else was needed: the paddles are scripted (late only when the machine did
+    # not schedule the pilot, and then on exactly those ticks), the figure-8 is inside
+    # the fence, nobody touched the mode switch
+    assert set(kinds) <= {"telemetry_lost", "input_lost", "input_hover"}, figures
+    _check_input_failsafes(cfg, daemon, summary, seen)
+    # the setpoints it sent crossed the radio in (100 - loss) % (a few still in flight
+    # at the end), and a vehicle in GUIDED took them
+    tol = 0.05 + 4.0 * math.sqrt(p * (1 - p) / up["air_packets"])
+    assert (1.0 - p - tol) * sent - 30 < len(vehicle.setpoints) <= sent, figures
+    assert len(obeyed) >= 0.95 * len(steer) > 0, figures
     # ... and it flew the person's figure-8: at speed, turning both ways
-    track = [s for s in vehicle.track if s.t_s > t_steer + 3.0]
+    track = [s for s in vehicle.track if s.t_s > seen.t_steer + 3.0]
     speeds = [math.hypot(s.vn_mps, s.ve_mps) for s in track]
     assert sorted(speeds)[len(speeds) // 2] > 8.0, figures
     turns = [r.yaw_rate_rps for r in obeyed]
