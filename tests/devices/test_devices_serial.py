@@ -96,12 +96,17 @@ async def test_unplug_and_replug_mid_stream(plug_pty):
                 pty.unplug()
                 t_gone = time.monotonic()
                 await until(lambda: not source.port.connected, 2, "loss noticed")
-                # while gone, 1 s at the tick rate: the reference is hands level
-                level = 0
+                # while gone, 1 s at the tick rate: the reference is hands level on every
+                # tick past the 0.2 s max age of the last sample (however few ticks a busy
+                # machine gives us)
+                last_s, level = out.t_s, []
                 while time.monotonic() - t_gone < 1.0:
-                    level += out.fresh(time.monotonic(), 0.2) is None
+                    now_s = time.monotonic()
+                    if now_s - last_s > 0.2:
+                        level.append(out.fresh(now_s, 0.2) is None)
                     await asyncio.sleep(1 / 30)
-                assert level >= 20  # all but the first 0.2 s of ticks
+                assert level and all(level), level
+                assert out.t_s == last_s  # nothing arrived from an unplugged device
                 n_before = out.count
                 pty.plug()
                 back_s = await until(lambda: out.count > n_before, 3, "samples after replug")

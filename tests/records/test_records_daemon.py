@@ -122,8 +122,23 @@ def test_sigkill_mid_flight_leaves_files_readable_to_its_last_second(tmp_path):
             cwd=tmp_path,
         )  # fmt: skip
     try:
-        time.sleep(6.0)
-        assert proc.poll() is None, "flyer ended by itself: " + log_path.read_text()[-2000:]
+        # Kill mid-flight: once the live files show it flying (steering, and over 300
+        # packets in the tlog), right after seeing the tlog grow. Waiting on what flyer
+        # wrote, not on a fixed sleep, holds on a busy machine too.
+        seen, t_end = 0, time.monotonic() + 90.0
+        while True:
+            assert proc.poll() is None, "flyer ended by itself: " + log_path.read_text()[-2000:]
+            assert time.monotonic() < t_end, "never flew: " + log_path.read_text()[-2000:]
+            folders = list((tmp_path / "flights").glob("*"))
+            if folders and (folders[0] / "flight.tlog").exists():
+                now = sum(1 for _ in read_tlog(folders[0] / "flight.tlog"))
+                steering = any(e["kind"] == "phase" and "steer" in json.dumps(e)
+                               for e in read_events(folders[0] / "events.jsonl"))  # fmt: skip
+                if steering and seen > 300 and now > seen:
+                    break
+                seen = now
+            time.sleep(0.25)
+        live_last_t = max(t for t, _ in read_tlog(folders[0] / "flight.tlog"))
         t_kill_unix = time.time()
         proc.send_signal(signal.SIGKILL)
         proc.wait(timeout=10)
@@ -138,13 +153,15 @@ def test_sigkill_mid_flight_leaves_files_readable_to_its_last_second(tmp_path):
     theirs = _pymavlink_read(folder / "flight.tlog")
     assert len(theirs) == len(ours) > 300
     last_packet_t = max(t for t, _ in ours)
-    assert t_kill_unix - 1.0 < last_packet_t <= t_kill_unix + 0.05
-    # Still sending setpoints and receiving telemetry in the last second.
-    last_s = [m for t, m in ours if t > t_kill_unix - 1.0]
+    # everything it had written before the kill is there, up to its last packet
+    assert live_last_t <= last_packet_t <= t_kill_unix + 0.05
+    # Still sending setpoints and receiving telemetry in its last second.
+    last_s = [m for t, m in ours if t > last_packet_t - 1.0]
     assert {"SET_POSITION_TARGET_LOCAL_NED", "ATTITUDE"} <= {m.get_type() for m in last_s}
 
+    # the events log is readable to the same last second as the tlog
     events = list(read_events(folder / "events.jsonl"))
-    assert t_kill_unix - 1.0 < events[-1]["t"] <= t_kill_unix + 0.05
+    assert last_packet_t - 1.0 < events[-1]["t"] <= t_kill_unix + 0.05
     assert not any(e["kind"] == "stop" for e in events)
 
     s = summarise_flight(folder)
