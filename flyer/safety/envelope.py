@@ -26,12 +26,10 @@ import math
 from dataclasses import dataclass, replace
 from enum import StrEnum
 
-from flyer.config import SafetyConfig
+from flyer.config import CEILING_MARGIN_M, SafetyConfig  # the ceiling's push band (m)
 from flyer.mapping.floor import floor_repulsion_mps
 from flyer.messages import VelocityCommand
 
-# Vertical band under the ceiling where a downward push grows (m).
-CEILING_MARGIN_M = 10.0
 # The braking bounds aim to stand this far short of the ceiling, the fence and the
 # floor's margin: the last metre is flown on a linear approach that a lagging vehicle
 # overshoots by a little (tests/safety: the property test measures by how much).
