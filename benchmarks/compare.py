@@ -56,13 +56,26 @@ def measure(rounds: int, windows: int, window_s: float, wait_steer: bool,
     names = list(SETUPS)
     per_round: list[dict[str, dict[str, Any]]] = []
     realtime: dict[str, Any] = {}
+    failures: list[str] = []
     for r in range(rounds):
         order = names[r % len(names):] + names[: r % len(names)]
         got: dict[str, dict[str, Any]] = {}
         for name in order:
             if log is not None:
                 log(f"  round {r + 1}/{rounds}: {name}")
-            fig = tick_run(30.0, windows, window_s, wait_steer, SETUPS[name])
+            try:
+                fig = tick_run(30.0, windows, window_s, wait_steer, SETUPS[name])
+            except RuntimeError as exc:
+                # e.g. the simulated vehicle lost its port to another process on a shared
+                # machine: one more try, then the round goes on without this setup
+                failures.append(f"round {r + 1} {name}: {exc}")
+                if log is not None:
+                    log(f"  round {r + 1}/{rounds}: {name} failed ({exc}); once more")
+                try:
+                    fig = tick_run(30.0, windows, window_s, wait_steer, SETUPS[name])
+                except RuntimeError as exc2:
+                    failures.append(f"round {r + 1} {name} (again): {exc2}")
+                    continue
             got[name] = fig
             setup = fig.get("setup") or {}
             if name == "new_realtime":
@@ -70,18 +83,19 @@ def measure(rounds: int, windows: int, window_s: float, wait_steer: bool,
                             "detail": setup.get("realtime_detail")}  # fmt: skip
         per_round.append(got)
 
-    def value(fig: dict[str, Any], key: str) -> float | None:
-        v = fig[key]["median"]
+    def value(fig: dict[str, Any] | None, key: str) -> float | None:
+        v = fig[key]["median"] if fig is not None else None
         return float(v) if v is not None else None
 
     figures: dict[str, Any] = {}
     for name in names:
         for key, label in MEASURES:
-            figures[f"compare_{name}_{label}"] = runs([value(r[name], key) for r in per_round])
+            figures[f"compare_{name}_{label}"] = runs(
+                [value(r.get(name), key) for r in per_round])
     for label, num, den, key in RATIOS:
         ratios = []
         for r in per_round:
-            a, b = value(r[num], key), value(r[den], key)
+            a, b = value(r.get(num), key), value(r.get(den), key)
             ratios.append(a / b if a is not None and b else None)
         figures[label] = runs(ratios, 3)
     granted = 1.0 if realtime.get("granted") else 0.0
@@ -91,6 +105,7 @@ def measure(rounds: int, windows: int, window_s: float, wait_steer: bool,
         "realtime": realtime,
         "setups": {k: " ".join(v) for k, v in SETUPS.items()},
         "rounds": rounds,
+        "failures": failures,  # runs that did not start (retried once)
         # what each setup's process said it ran (the last round's)
         "setups_ran": {n: {"setup": f.get("setup")} for n, f in per_round[-1].items()},
         "per_round": [{n: {k: f[k] for k, _l in MEASURES} for n, f in r.items()}
