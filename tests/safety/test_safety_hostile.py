@@ -107,7 +107,7 @@ def test_hostile_vehicle_cannot_make_flyer_send_nonsense(tmp_path):
 
         def drained() -> bool:
             q = peer.flyer_queue()
-            return q is None or q[0] < 4096
+            return q is None or q[0] < 16_384
 
         _wait(drained, 10, "flyer's socket drained", proc, log_path)
         time.sleep(AFTER_S)
@@ -216,11 +216,28 @@ def test_hostile_vehicle_cannot_make_flyer_send_nonsense(tmp_path):
           "vehicle packets sent:", st.vehicle_packets)  # fmt: skip
     vehicle_links = sorted(k for k in links if k.startswith("1:"))
     assert vehicle_links == ["1:1"], vehicle_links  # a gimbal's or a camera's numbers are theirs
-    assert summary["loss_pct"] == 0.0, (
-        f"loss_pct {summary['loss_pct']} with nothing lost: vehicle link {links.get('1:1')}; "
-        f"it sent {st.vehicle_packets} packets numbered in one sequence, so the gaps are "
-        "the packets the plausibility gate rejected (their numbers were skipped)"
-    )
+    defects = []  # the last two checks: both reported together
+    if summary["loss_pct"] != 0.0:
+        defects.append(
+            f"loss_pct {summary['loss_pct']} with nothing lost: vehicle link {links.get('1:1')}; "
+            f"it sent {st.vehicle_packets} packets numbered in one sequence, so the gaps are "
+            "the packets the plausibility gate rejected (their numbers were skipped)"
+        )
+
+    # --- the log: rejections "logged once per episode", which a person must be able to
+    # read: with junk among good messages for seconds, an episode is those seconds, not
+    # each run of junk between two good messages. Bound: two lines per gated kind per
+    # second of junk (a once-a-second reminder with a count would pass).
+    lines = [e for e in events if e.get("event") == "vehicle telemetry rejected"]
+    again = [e for e in events if e.get("event") == "vehicle telemetry plausible again"]
+    bound = 2 * len(GATED) * (st.junk_s + AFTER_S + 1)
+    print(f"log: {len(lines)} 'rejected' and {len(again)} 'plausible again' lines for "
+          f"{sum(sum(r.values()) for r in rejected.values())} rejections in {st.junk_s:.1f} s")
+    if len(lines) > bound:
+        defects.append(f"{len(lines)} 'vehicle telemetry rejected' warnings and {len(again)} "
+                       f"'plausible again' in {st.junk_s:.1f} s of junk (bound {bound:.0f}): "
+                       "a new episode per run of junk between two good messages")
+    assert not defects, "\n".join(defects)
 
 
 def test_udp_socket_queue_reads_a_socket_of_this_process():
