@@ -42,9 +42,11 @@ from flyer.latest import Latest
 from flyer.link.signing import enable_signing, load_signing_key
 from flyer.link.url import LinkUrl, parse_link_url
 from flyer.mapping.feedback import PlatformFeedback
+from flyer.mapping.hands import HandsMapping
 from flyer.messages import FeedbackFrame, HeadPose, PaddleSample, VehicleState, VelocityCommand
 from flyer.records.gcs import GcsForwarder
 from flyer.records.writer import FlightRecorder, open_recorder
+from flyer.safety.failsafe import Failsafes
 from flyer.safety.kill_switch import RECENTRE_KEY, RELEASE_KEY, watch_terminal_keys
 from flyer.vehicle.session import RESULT_NAMES, VehicleSession
 
@@ -137,8 +139,6 @@ class Daemon:
         self.takeoff = TakeoffState()
         self.flight = FlightStats()
         self.controller = Controller(cfg)  # the tick's decision: pure (flyer/control)
-        self.hands = self.controller.hands
-        self.failsafes = self.controller.failsafes
         self.platform = PlatformFeedback(cfg.feedback.platform, cfg.feedback.fan)
         self.ticks = 0
         self.tick_overruns = 0
@@ -153,6 +153,19 @@ class Daemon:
         self._left_guided = False
         self._status_commands = 0
         self._status_t_s = 0.0
+
+    @property
+    def failsafes(self) -> Failsafes:
+        """The tick's failsafes (held by the controller; tests may wrap them)."""
+        return self.controller.failsafes
+
+    @failsafes.setter
+    def failsafes(self, value: Failsafes) -> None:
+        self.controller.failsafes = value
+
+    @property
+    def hands(self) -> HandsMapping:
+        return self.controller.hands
 
     # ------------------------------------------------------------------ run
     async def run(self, stop: asyncio.Event, duration_s: float | None = None) -> dict[str, Any]:
@@ -619,6 +632,8 @@ class Daemon:
                 "packets_out": s.endpoint.stats.packets_out if s else 0,
                 "bad_packets": s.endpoint.stats.bad_packets if s else 0,
                 "foreign_packets": s.counters.foreign_packets if s else 0,
+                # the vehicle's system, another component (gimbal, camera): not its state
+                "other_component_packets": s.counters.other_component if s else 0,
                 "signing": _signing_counts(s.endpoint.mav) if s else None,
             },
             "devices": devices_summary(

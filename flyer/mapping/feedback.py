@@ -14,6 +14,9 @@ from flyer.mapping.hands import clamp_dt_s
 from flyer.messages import FeedbackFrame, GimbalCommand, VehicleState
 
 
+MAX_FEEDBACK_SPEED_MPS = 1e6
+
+
 def _finite_or_zero(x: float) -> float:
     return x if math.isfinite(x) else 0.0
 
@@ -33,7 +36,9 @@ def feedback_attitude(
     ve = _finite_or_zero(ve_mps)
     climb = -_finite_or_zero(vd_mps)
     yaw_rate = _finite_or_zero(yaw_rate_rps)
-    v_h = math.hypot(vn, ve)
+    # a speed of 1e308 (no vehicle, but a pure function takes any float) overflows the
+    # hypot to inf and inf * 0 to NaN: bound it far beyond any flight first
+    v_h = min(math.hypot(vn, ve), MAX_FEEDBACK_SPEED_MPS)
     roll = math.atan(v_h * yaw_rate / G_MPS2)  # tan(phi) = v^2 / (R g), R = v / yawrate
     pitch = math.atan2(climb, v_h)
     return roll, pitch

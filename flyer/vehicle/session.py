@@ -57,6 +57,7 @@ SLOW_TELEMETRY = (
 # metres per 1e-7 degree of latitude (ArduPilot's LATLON_TO_M, AP_Common/Location.h)
 LATLON_TO_M = 0.011131884502145034
 MAX_TEXTS = 100  # distinct STATUSTEXTs logged; more are only counted
+REJECT_EPISODE_END_S = 1.0  # plausible this long: a rejection episode is over
 RADIO_SYSID, RADIO_COMPID = 51, 68  # a SiK radio's own RADIO_STATUS
 NOT_AUTOPILOT_TYPES = frozenset({
     mav.MAV_TYPE_GCS, mav.MAV_TYPE_GIMBAL, mav.MAV_TYPE_CAMERA, mav.MAV_TYPE_ADSB,
@@ -88,6 +89,7 @@ class SessionCounters:
     commands_sent: int = 0  # velocity setpoints
     heartbeats_sent: int = 0
     vehicle_heartbeats: int = 0
+    other_component: int = 0  # of the vehicle's system, not its autopilot: not its state
     statustexts: deque[str] = field(default_factory=lambda: deque(maxlen=1000))
 
 
@@ -142,7 +144,7 @@ class VehicleSession:
         self.attitude_t_s = self.position_t_s = self.altitude_t_s = -math.inf
         self.velocity_t_s = -math.inf
         self.gate = TelemetryGate(max_range_m=cfg.max_range_m)
-        self._rejecting: set[str] = set()
+        self._rejecting: dict[str, float] = {}  # kind -> its last rejection (s)
         # home (HOME_POSITION, else where the vehicle armed): north/east are relative to it
         self._home_source: str | None = None
         self._home_lat_e7 = self._home_lon_e7 = 0
@@ -220,7 +222,8 @@ class VehicleSession:
         sysid = msg.get_srcSystem()
         kind = msg.get_type()
         if sysid != self.cfg.target_system:
-            if sysid == RADIO_SYSID and kind == "RADIO_STATUS":
+            radio = sysid == RADIO_SYSID and msg.get_srcComponent() == RADIO_COMPID
+            if radio and kind == "RADIO_STATUS":
                 # the radio's own figures and sequence: a link of its own, not the vehicle's
                 self.latency.on_packet(sysid, msg.get_srcComponent(), msg.get_seq(), t_rx_s)
                 self.latency.on_radio_status(RadioStatus(
@@ -231,13 +234,18 @@ class VehicleSession:
                 self.counters.foreign_packets += 1
             return
         self.counters.telemetry_messages += 1
-        if self._dispatch(msg, kind, t_rx_s):
-            return  # implausible: neither state nor link statistics believe it
         comp = self.cfg.target_component
-        if not comp or msg.get_srcComponent() == comp:
-            # loss from the vehicle's own accepted packets: a gimbal's or a camera's
-            # sequence is its own, and junk's sequence numbers are not the vehicle's
+        if comp and msg.get_srcComponent() != comp:
+            # a gimbal, camera or companion of the same system: its heartbeat is handled
+            # (and ignored) below, its telemetry is not the vehicle's; its sequence is its own
+            self.counters.other_component += 1
+            if kind not in ("HEARTBEAT", "STATUSTEXT"):
+                return
+        else:
+            # loss from every packet of the vehicle's own component that decoded: it numbers
+            # all of them in one sequence, so one that a gate rejects still arrived
             self.latency.on_packet(sysid, msg.get_srcComponent(), msg.get_seq(), t_rx_s)
+        self._dispatch(msg, kind, t_rx_s)
 
     def _dispatch(self, msg: MAVLinkMessage, kind: str, t_rx_s: float) -> bool:
         """Take what the vehicle's system says; True if a gate rejected it."""
@@ -270,7 +278,8 @@ class VehicleSession:
                 self.first_heartbeat.set()
                 log.info("vehicle heartbeat", system=msg.get_srcSystem(), mode=self.mode_name)
         elif kind == "ATTITUDE":
-            if self._check(kind, self.gate.attitude(msg.roll, msg.pitch, msg.yaw, msg.yawspeed)):
+            gate = self.gate.attitude(msg.roll, msg.pitch, msg.yaw, msg.yawspeed)
+            if self._check(kind, gate, t_rx_s):
                 return True
             self.roll_rad, self.pitch_rad, self.yaw_rad = msg.roll, msg.pitch, msg.yaw
             self.yaw_rate_rps = msg.yawspeed
@@ -278,7 +287,7 @@ class VehicleSession:
         elif kind == "LOCAL_POSITION_NED":
             # Relative to the EKF origin (ArduPilot sets it at the first GPS fix), not home:
             # only its velocity is used; the position comes from GLOBAL_POSITION_INT.
-            if self._check(kind, self.gate.velocity(kind, msg.vx, msg.vy, msg.vz)):
+            if self._check(kind, self.gate.velocity(kind, msg.vx, msg.vy, msg.vz), t_rx_s):
                 return True
             self.vn_mps, self.ve_mps, self.vd_mps = msg.vx, msg.vy, msg.vz
             self.velocity_t_s = self.telemetry_t_s = t_rx_s
@@ -286,15 +295,16 @@ class VehicleSession:
             if self._on_global_position(msg, t_rx_s):
                 return True
         elif kind == "HOME_POSITION":
-            if self._check(kind, self._set_home(msg.latitude, msg.longitude, "HOME_POSITION")):
+            gate = self._set_home(msg.latitude, msg.longitude, "HOME_POSITION")
+            if self._check(kind, gate, t_rx_s):
                 return True
         elif kind == "VFR_HUD":
-            if self._check(kind, self.gate.speed(kind, msg.groundspeed)):
+            if self._check(kind, self.gate.speed(kind, msg.groundspeed), t_rx_s):
                 return True
             self.groundspeed_mps = msg.groundspeed
         elif kind == "EXTENDED_SYS_STATE":
             if not 0 <= msg.landed_state <= mav.MAV_LANDED_STATE_LANDING:
-                self._check(kind, self.gate.reject(kind, "out_of_range"))
+                self._check(kind, self.gate.reject(kind, "out_of_range"), t_rx_s)
                 return True
             self.landed_state = msg.landed_state
         elif kind == "EKF_STATUS_REPORT":
@@ -321,28 +331,30 @@ class VehicleSession:
         self._snapshot = None
         return False
 
-    def _check(self, kind: str, reason: str | None) -> bool:
-        """True if rejected. One warning when a message starts being rejected, one
-        when it is accepted again: per episode, never per message."""
+    def _check(self, kind: str, reason: str | None, t_s: float) -> bool:
+        """True if rejected. One warning when a message starts being rejected, one when
+        it has been plausible again for REJECT_EPISODE_END_S: per episode, never per
+        message (junk mixed with good telemetry is one episode, not one per packet)."""
+        since = self._rejecting.get(kind)
         if reason is None:
-            if kind in self._rejecting:
-                self._rejecting.discard(kind)
+            if since is not None and t_s - since > REJECT_EPISODE_END_S:
+                del self._rejecting[kind]
                 log.info("vehicle telemetry plausible again", message=kind)
             return False
-        if kind not in self._rejecting:
-            self._rejecting.add(kind)
+        if since is None:
             log.warning("vehicle telemetry rejected", message=kind, reason=reason)
+        self._rejecting[kind] = t_s
         return True
 
     def _on_global_position(self, msg: MAVLinkMessage, t_rx_s: float) -> bool:
         """Altitude above home, position relative to home, velocity. True if rejected."""
         kind = "GLOBAL_POSITION_INT"
         alt_m = msg.relative_alt / 1000.0
-        if self._check(kind, self.gate.altitude(kind, alt_m, t_rx_s)):
+        if self._check(kind, self.gate.altitude(kind, alt_m, t_rx_s), t_rx_s):
             return True
         lat, lon = msg.lat, msg.lon
         if not _valid_lat_lon(lat, lon):
-            self._check(kind, self.gate.reject(kind, "out_of_range"))
+            self._check(kind, self.gate.reject(kind, "out_of_range"), t_rx_s)
             return True
         if self._home_at_arming:  # home is where it armed (ArduPilot sets it so)
             self._home_at_arming = False
@@ -352,10 +364,10 @@ class VehicleSession:
             north_m = (lat - self._home_lat_e7) * LATLON_TO_M
             dlon = (lon - self._home_lon_e7 + 1_800_000_000) % 3_600_000_000 - 1_800_000_000
             east_m = dlon * LATLON_TO_M * self._lon_scale
-            if self._check(kind, self.gate.position(kind, north_m, east_m, t_rx_s)):
+            if self._check(kind, self.gate.position(kind, north_m, east_m, t_rx_s), t_rx_s):
                 return True
         vn, ve, vd = msg.vx / 100.0, msg.vy / 100.0, msg.vz / 100.0
-        if self._check(kind, self.gate.velocity(kind, vn, ve, vd)):
+        if self._check(kind, self.gate.velocity(kind, vn, ve, vd), t_rx_s):
             return True
         self.relative_alt_m, self.down_m = alt_m, -alt_m
         self.altitude_t_s = self.telemetry_t_s = t_rx_s

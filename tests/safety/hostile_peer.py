@@ -302,7 +302,8 @@ def make_junk(seed: int, *, dialect_rounds: int, evil: int, random_gpi: int, for
         if sysid == 51 and rng.random() < 0.3:
             cls = mav.MAVLink_radio_status_message  # what a radio sends; the others are junk
         msg = _roundtrip(random_message(cls, rng))
-        junk.append(Junk(sysid, rng.randint(0, 255), msg, "foreign"))
+        compid = 68 if sysid == 51 and rng.random() < 0.5 else rng.randint(0, 255)
+        junk.append(Junk(sysid, compid, msg, "foreign"))
     rng.shuffle(junk)
     return junk
 
@@ -418,8 +419,8 @@ class HostilePeer:
                     setattr(msg, f, getattr(src, f))
         self.stats.sent[j.tag] += 1
         self.stats.sent_by_system[j.sysid] += 1
-        if j.sysid == 51 and msg.get_type() == "RADIO_STATUS":
-            self.stats.radio_status_from_51 += 1
+        if j.sysid == 51 and j.compid == 68 and msg.get_type() == "RADIO_STATUS":
+            self.stats.radio_status_from_51 += 1  # a SiK radio's own (51, 68): not foreign
         if (j.sysid, j.compid) == (1, 1):
             data = self._vehicle_bytes([msg])
         else:

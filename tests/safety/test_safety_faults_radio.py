@@ -93,7 +93,7 @@ async def _fly_through_radio(
     seen = Observed()
     observed = _ObservedFailsafes(daemon.failsafes, seen)
     # the tick's pure controller holds the failsafes; the daemon reports from the same
-    daemon.controller.failsafes = daemon.failsafes = observed  # type: ignore[assignment]
+    daemon.failsafes = observed  # type: ignore[assignment]
     on_packet, send = daemon._on_packet, daemon._send
 
     def tap(msg: Any, t_rx_s: float) -> None:  # the daemon's own hook, observed

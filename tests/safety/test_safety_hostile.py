@@ -187,7 +187,9 @@ def test_hostile_vehicle_cannot_make_flyer_send_nonsense(tmp_path):
     rejected = summary["telemetry_rejected"]
     must, may, must_nf, may_nf = Counter(), Counter(), Counter(), Counter()
     for j in junk:
-        if j.sysid == 1 and j.verdict in (MUST_REJECT, MAY_REJECT):
+        # the autopilot's own: another component's telemetry is not the vehicle's state,
+        # dropped before the gates (link.other_component_packets)
+        if (j.sysid, j.compid) == (1, 1) and j.verdict in (MUST_REJECT, MAY_REJECT):
             kind = j.msg.get_type()
             (must if j.verdict == MUST_REJECT else may)[kind] += 1
             if j.non_finite:
@@ -207,6 +209,8 @@ def test_hostile_vehicle_cannot_make_flyer_send_nonsense(tmp_path):
     foreign = by_sys[2] + by_sys[255] + by_sys[51] - st.radio_status_from_51
     assert summary["link"]["foreign_packets"] == foreign, (summary["link"], foreign)
     assert summary["link"]["bad_packets"] == 0  # every junk packet had a valid CRC
+    others = sum(1 for j in junk if j.sysid == 1 and j.compid != 1)
+    assert summary["link"]["other_component_packets"] >= others, (summary["link"], others)
 
     # --- loss: the vehicle's own component numbered every packet it sent in one sequence
     # (junk and good alike) and loopback lost none; other systems' and components' junk
