@@ -13,7 +13,6 @@ from flyer.config import G_MPS2, FanConfig, GimbalConfig, PlatformConfig
 from flyer.mapping.hands import clamp_dt_s
 from flyer.messages import FeedbackFrame, GimbalCommand, VehicleState
 
-
 MAX_FEEDBACK_SPEED_MPS = 1e6
 
 
