@@ -39,6 +39,9 @@ def _parser() -> argparse.ArgumentParser:
     run.add_argument("--gcs", default=None, metavar="URL",
                      help="forward vehicle telemetry to a GCS, e.g. udpout:127.0.0.1:14550 "
                           "(overrides gcs.link)")  # fmt: skip
+    run.add_argument("--view", nargs="?", const="", default=None, metavar="HOST:PORT",
+                     help="serve the pilot and operator views (default 127.0.0.1:8080; "
+                          "docs/view.md)")  # fmt: skip
 
     check = sub.add_parser("check-config", help="validate a config file and exit")
     check.add_argument("file", type=Path)
@@ -111,6 +114,15 @@ def cmd_run(args: argparse.Namespace) -> int:
             print(f"--gcs: {exc}", file=sys.stderr)
             return EXIT_USAGE
         cfg = cfg.model_copy(update={"gcs": cfg.gcs.model_copy(update={"link": gcs_url})})
+    view_at = None
+    if args.view is not None:
+        from flyer.view.server import parse_view_address
+
+        try:
+            view_at = parse_view_address(args.view)
+        except ValueError as exc:
+            print(f"--view: {exc}", file=sys.stderr)
+            return EXIT_USAGE
     from flyer import logs
     from flyer.daemon import Daemon, freeze_startup_objects
     from flyer.link.mavlink import LinkError
@@ -132,9 +144,21 @@ def cmd_run(args: argparse.Namespace) -> int:
         loop = asyncio.get_running_loop()
         loop.add_signal_handler(signal.SIGUSR1, daemon.engage_kill)  # hover now
         loop.add_signal_handler(signal.SIGUSR2, daemon.release_kill)
-        return await daemon.run(stop, args.duration)
+        if view_at is not None:
+            from flyer.view.live import attach_live_view
 
-    summary = run_reporting_link_errors(main, LinkError, "flyer")
+            attach_live_view(daemon, *view_at)
+        summary = await daemon.run(stop, args.duration)
+        if daemon.view is not None:
+            summary["view"] = daemon.view.stats()
+        return summary
+
+    errors: tuple[type[Exception], ...] = (LinkError,)
+    if view_at is not None:  # aiohttp is imported only for a flight with a view
+        from flyer.view.server import ViewError
+
+        errors = (LinkError, ViewError)
+    summary = run_reporting_link_errors(main, errors, "flyer")
     if summary is None:
         return EXIT_USAGE
     _print_summary(summary)
@@ -183,7 +207,8 @@ def cmd_sim_vehicle(args: argparse.Namespace) -> int:
 
 
 def run_reporting_link_errors(
-    main: Callable[[], Coroutine[Any, Any, Any]], error: type[Exception], prog: str
+    main: Callable[[], Coroutine[Any, Any, Any]],
+    error: type[Exception] | tuple[type[Exception], ...], prog: str,
 ) -> Any:
     """asyncio.run(main()); a link that cannot open becomes one line (returns None)."""
     failed: list[BaseException] = []

@@ -135,6 +135,7 @@ class Daemon:
         self.gcs: GcsForwarder | None = GcsForwarder(cfg.gcs, cfg.vehicle) if cfg.gcs.link else None
         self.sim: Any = None
         self.radio: Any = None  # the emulated SiK radio relay (sim.radio.enabled)
+        self.view: Any = None  # the browser view (flyer.view.live.attach_live_view): read-only
         self.paddles: Latest[PaddleSample] = Latest()
         self.feedback: Latest[FeedbackFrame] = Latest()
         self.head: Latest[HeadPose] = Latest()
@@ -202,6 +203,8 @@ class Daemon:
                 tg.create_task(self._control_loop(), name="control")
                 tg.create_task(self._feedback_loop(), name="feedback")
                 tg.create_task(self._status_loop(), name="status")
+                if self.view is not None:
+                    tg.create_task(self.view.run(), name="view")
                 if self.cfg.vehicle.auto_takeoff.enabled:
                     tg.create_task(self._auto_takeoff(), name="auto-takeoff")
                 if self._watch_terminal:

@@ -1,0 +1,98 @@
+"""The pages in a real headless browser, against a real simulated flight.
+
+One test on purpose: one browser and one flight for all of it (the suite's time), and
+under pytest-xdist one test cannot be split across workers into three browsers.
+"""
+
+import bisect
+import itertools
+import math
+import time
+
+from view_helpers import ThreadFlight
+
+from flyer.daemon import Phase
+from flyer.records.tlog import LINK_SENT, read_tlog
+from flyer.view.live import attach_live_view
+
+SAMPLES = 50  # page reads, 0.1 s apart, while the drone flies
+READ_ONLY_PROBE = (
+    "() => new Promise((done) => { const ws = new WebSocket(`ws://${location.host}/ws`);"
+    " ws.onopen = () => { ws.send(JSON.stringify({type: 'command', vx: 5, kill: true}));"
+    " ws.send('arm'); setTimeout(() => { ws.close(); done(true); }, 300); }; })"
+)
+
+
+def _watch(page, errors):
+    page.on("console", lambda m: errors.append(f"console {m.type}: {m.text}")
+            if m.type == "error" else None)
+    page.on("pageerror", lambda e: errors.append(f"page error: {e}"))
+    page.on("requestfailed", lambda r: errors.append(f"request failed: {r.url}"))
+
+
+def _tlog_positions(folder, system=1):
+    out = []
+    for t, msg in read_tlog(folder / "flight.tlog", {"LOCAL_POSITION_NED"}):
+        if getattr(msg, "_link", 0) != LINK_SENT and msg.get_srcSystem() == system:
+            out.append((t, msg.x, msg.y, -msg.z))
+    return out
+
+
+def test_pages_load_connect_and_the_drone_moves_as_the_vehicle_flies(browser, make_config):
+    cfg = make_config()
+    flight = ThreadFlight(cfg, lambda d: attach_live_view(d, "127.0.0.1", 0)).start()
+    errors: list[str] = []
+    context = browser.new_context(viewport={"width": 960, "height": 540})
+    try:
+        pilot, operator, third = (context.new_page() for _ in range(3))
+        for page, path in ((pilot, "pilot"), (operator, "operator"), (third, "pilot")):
+            _watch(page, errors)
+            page.goto(flight.url + path)
+        d = flight.daemon
+        flight.until(lambda: d.phase == Phase.STEER, 30, "steering")
+        for page in (pilot, operator, third):
+            page.wait_for_function("window.flyerView && window.flyerView.connected"
+                                   " && window.flyerView.frames > 3", timeout=10_000)
+        assert d.view.stats()["clients"] == 3
+
+        # The drone as the scene draws it, read from the page while the vehicle flies.
+        samples = []
+        for _ in range(SAMPLES):
+            samples.append(pilot.evaluate("window.flyerView.drone()"))
+            time.sleep(0.1)
+        track_points = operator.evaluate("window.flyerView.trackLength()")
+        operator_phase = operator.inner_text("#phase")
+        # A page that talks: what it says is dropped, and reaches nothing.
+        assert pilot.evaluate(READ_ONLY_PROBE) is True
+        flight.until(lambda: d.view.counters.incoming_ignored >= 2, 5, "the page's messages")
+        commands_by_flyer = d.session.counters.commands_sent
+    finally:
+        context.close()
+        summary = flight.stop()
+
+    assert errors == [], errors
+    assert operator_phase == "steer"
+    assert track_points > 20
+    # No setpoint lost with three pages open: the vehicle received every one flyer sent,
+    # and only those (the page's "command" never became one).
+    assert summary["sim_vehicle"]["setpoints"] == summary["commands_sent"] >= commands_by_flyer
+    view = d.view.stats()
+    assert view["incoming_ignored"] >= 2 and view["frame_errors"] == 0
+
+    # Each position the page drew is the newest LOCAL_POSITION_NED the tlog holds at
+    # that frame's time (the frame carries the recorder's clock), within 0.5 m.
+    tlog = _tlog_positions(flight.folder)
+    times = [p[0] for p in tlog]
+    seqs = {s["seq"] for s in samples}
+    assert len(seqs) > SAMPLES / 2, "the page did not get new frames while sampled"
+    errs = []
+    for s in samples:
+        i = bisect.bisect_right(times, s["t_unix_s"] + 1e-6) - 1  # the tlog keeps microseconds
+        assert i >= 0
+        _, n, e, up = tlog[i]
+        errs.append(math.dist((s["n"], s["e"], s["up"]), (n, e, up)))
+    assert max(errs) < 0.5, f"page vs tlog: max {max(errs):.3f} m"
+    moved = math.dist((samples[0]["n"], samples[0]["e"]), (samples[-1]["n"], samples[-1]["e"]))
+    flown = sum(math.dist((a["n"], a["e"]), (b["n"], b["e"]))
+                for a, b in itertools.pairwise(samples))
+    assert flown > 30.0 and moved > 1.0, f"the drone did not move on the page ({flown:.1f} m)"
