@@ -206,6 +206,12 @@ def cmd_sim_vehicle(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+def _leaves(exc: BaseException) -> list[BaseException]:
+    if isinstance(exc, BaseExceptionGroup):
+        return [leaf for e in exc.exceptions for leaf in _leaves(e)]
+    return [exc]
+
+
 def run_reporting_link_errors(
     main: Callable[[], Coroutine[Any, Any, Any]],
     error: type[Exception] | tuple[type[Exception], ...], prog: str,
@@ -216,7 +222,7 @@ def run_reporting_link_errors(
     try:
         result = asyncio.run(main())
     except* error as group:
-        failed.extend(group.exceptions)
+        failed.extend(_leaves(group))  # a TaskGroup inside a TaskGroup nests its groups
     for exc in failed:
         print(f"{prog}: {exc}", file=sys.stderr)
     if failed:

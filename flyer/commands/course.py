@@ -3,6 +3,9 @@
     flyer course generate --seed 1 --out COURSE.yaml
     flyer course --config configs/sim.yaml --course COURSE.yaml [--mode M] [--pilots 10]
                  [--seed 0] [--json c.json]
+    flyer course --pilot live --config rig.yaml --course COURSE.yaml [--subject ID]
+                 [--view HOST:PORT] [--json SESSION.json]
+    flyer course report SESSION.json... [--json FILE]
     flyer score FLIGHT_DIR --course COURSE.yaml [--json]
     flyer plot FLIGHT_DIR [--course COURSE.yaml]
 
@@ -35,9 +38,13 @@ GENERATE_HINT = "flyer course generate --seed 1 --out {path}"
 def register(sub: Any) -> None:
     from flyer.course import course as course_mod
 
-    p = sub.add_parser("course", help="fly the paper's waypoint course with a pilot model",
+    p = sub.add_parser("course", help="fly the paper's waypoint course (pilot model or a person)",
                        usage="flyer course --config FILE --course COURSE.yaml [--mode MODE] "
                        "[--pilot model] [--seed N] [--pilots N] [--json FILE]\n"
+                       "       flyer course --pilot live --config RIG.yaml --course COURSE.yaml "
+                       "[--mode MODE] [--subject ID] [--view HOST:PORT] [--max-time S] "
+                       "[--json SESSION.json]\n"
+                       "       flyer course report SESSION.json... [--json FILE]\n"
                        "       flyer course generate [--seed N] --out COURSE.yaml [--count N] "
                        "[--spacing M] [--radius M] [--min-alt M] [--max-alt M] [--max-turn DEG] "
                        "[--force]",
@@ -48,13 +55,23 @@ def register(sub: Any) -> None:
     p.add_argument("--course", type=Path, help="course file (YAML)")
     p.add_argument("--mode", choices=("attitude", "angular_velocity"), default=None,
                    help="one mapping (default: both)")
-    p.add_argument("--pilot", choices=("model",), default="model",
-                   help="who flies: the human-like pilot model (the only one so far)")
+    p.add_argument("--pilot", choices=("model", "live"), default="model",
+                   help="who flies: the human-like pilot model (faster than real time), or "
+                   "live: a person with the config's devices and the pilot view")
+    p.add_argument("--subject", default="anonymous", metavar="ID",
+                   help="live: who flies, as written in the session")
+    p.add_argument("--view", default="", metavar="HOST:PORT",
+                   help="live: where the pilot and operator views are served "
+                   "(default 127.0.0.1:8080)")
+    p.add_argument("--max-time", type=float, default=None, metavar="SECONDS",
+                   help="live: end the session after this long steering (default: three "
+                   "times the course at speed, plus a minute)")
     p.add_argument("--seed", type=int, default=0,
                    help="seed of the first pilot; pilot i has seed SEED+i (default 0)")
     p.add_argument("--pilots", type=int, default=1, help="how many seeded pilots per mapping")
     p.add_argument("--json", type=Path, default=None, metavar="FILE",
-                   help="write every score (per pilot and waypoint) as JSON")
+                   help="write every score (per pilot and waypoint) as JSON; live: the "
+                   "session (default: course-session.json in the flight folder)")
     p.set_defaults(handler=cmd_course)
     gen_sub = p.add_subparsers(dest="course_action", metavar="ACTION")
     gen = gen_sub.add_parser("generate", help="write a seeded course file",
@@ -75,6 +92,15 @@ def register(sub: Any) -> None:
     gen.add_argument("--max-turn", type=float, default=course_mod.MAX_TURN_DEG, metavar="DEG")
     gen.add_argument("--force", action="store_true", help="overwrite --out if it exists")
     gen.set_defaults(handler=cmd_generate)
+    rep = gen_sub.add_parser("report", help="sessions in the paper's Table II form",
+                             prog="flyer course report",
+                             description="Aggregate `flyer course --pilot live` sessions: "
+                             "mean and SD per mapping and input device, beside the paper's "
+                             "Table II.")
+    rep.add_argument("sessions", type=Path, nargs="+", metavar="SESSION.json")
+    rep.add_argument("--json", dest="report_json", type=Path, default=None, metavar="FILE",
+                     help="also write the table as JSON")
+    rep.set_defaults(handler=cmd_report)
 
     s = sub.add_parser("score", help="score a recorded flight through a course",
                        description="Score a flight folder's track (its tlog's "
@@ -170,6 +196,8 @@ def cmd_course(args: argparse.Namespace) -> int:
     course = _load_course(args.course, prog)
     if course is None:
         return EXIT_USAGE
+    if args.pilot == "live":
+        return cmd_course_live(args, cfg, course)
     modes = (args.mode,) if args.mode else MODES
     seeds = [args.seed + i for i in range(args.pilots)]
     print(f"{prog}: {args.course}: {len(course.waypoints)} waypoints, "
@@ -246,6 +274,116 @@ def _print_table(result: dict[str, Any]) -> None:
         print(f"{mode:<18}{m['mean_pct']:>8.1f}{sd_p:>11}{sd_a:>11}"
               f"{m['mean_flight_time_s']:>10.0f}"
               f"{f'{b[0]} ± {b[1]}':>15}{f'{r[0]} ± {r[1]}':>14}")
+
+
+# ---------------------------------------------------------------- flyer course --pilot live
+
+MAX_FILE_BYTES = 16 << 20
+
+
+def cmd_course_live(args: argparse.Namespace, cfg: Any, course: Any) -> int:
+    """A person flies the course with the rig's devices and the pilot view."""
+    import asyncio
+
+    from flyer import logs
+    from flyer.cli import install_signals, run_reporting_link_errors
+    from flyer.course.live import fly_live_course
+    from flyer.daemon import freeze_startup_objects
+    from flyer.link.mavlink import LinkError
+    from flyer.view.server import ViewError, parse_view_address
+
+    prog = "flyer course --pilot live"
+    try:
+        view_at = parse_view_address(args.view)
+    except ValueError as exc:
+        return _fail(prog, f"--view: {exc}")
+    if args.max_time is not None and not args.max_time > 0:
+        return _fail(prog, f"--max-time: must be a positive number of seconds, got "
+                     f"{args.max_time}")
+    if args.mode:
+        cfg = cfg.model_copy(update={"controller": cfg.controller.model_copy(
+            update={"mode": args.mode})})
+    logs.configure(cfg.logging.level, cfg.logging.json_logs)
+    freeze_startup_objects()
+    host, port = view_at
+    print(f"{prog}: subject {args.subject}, {cfg.controller.mode} mapping, "
+          f"{cfg.inputs.paddles.source} input, {len(course.waypoints)} waypoints; pilot view "
+          f"http://{host}:{port}/pilot", file=sys.stderr)
+
+    async def main() -> tuple[dict[str, Any], dict[str, Any]]:
+        stop = asyncio.Event()
+        install_signals(stop)
+        return await fly_live_course(
+            cfg, course, stop=stop, subject=args.subject, view_at=view_at,
+            course_path=str(args.course), config_path=str(args.config),
+            watch_terminal=sys.stdin.isatty(), max_time_s=args.max_time,
+        )
+
+    result = run_reporting_link_errors(main, (LinkError, ViewError), "flyer course")
+    if result is None:
+        return EXIT_USAGE
+    record, summary = result
+    return _write_session(args, record, summary, prog)
+
+
+def _write_session(args: argparse.Namespace, record: dict[str, Any], summary: dict[str, Any],
+                   prog: str) -> int:  # fmt: skip
+    out: Path | None = args.json
+    if out is None:
+        folder = summary.get("flight_dir")
+        out = Path(folder) / "course-session.json" if folder else Path(
+            f"course-session-{args.subject}-{int(record['started_unix_s'])}.json")
+    try:
+        out.write_text(json.dumps(record, indent=1) + "\n")
+    except OSError as exc:
+        print(f"{prog}: {out}: cannot write ({exc.strerror or exc})", file=sys.stderr)
+        return EXIT_ERROR
+    print(f"{prog}: {record['mean_pct']:.1f} % over {record['waypoint_count']} waypoints "
+          f"({record['passed']} passed, {record['missed']} missed, {record['lost']} lost, "
+          f"{record['not_reached']} not reached; {record['stopped_by']}); session {out}",
+          file=sys.stderr)
+    print(out)
+    return EXIT_OK
+
+
+def cmd_report(args: argparse.Namespace) -> int:
+    from flyer.course.report import SessionError, aggregate, check_session, table_lines
+
+    prog = "flyer course report"
+    sessions = []
+    bad = 0
+    for path in args.sessions:
+        try:
+            if path.stat().st_size > MAX_FILE_BYTES:
+                raise SessionError([f"{path}: too large for a session file"])
+            data = json.loads(path.read_text(encoding="utf-8"))
+            sessions.append(check_session(data, str(path)))
+        except SessionError as exc:
+            bad += 1
+            for line in exc.problems:
+                print(f"{prog}: {line}", file=sys.stderr)
+        except OSError as exc:
+            bad += 1
+            print(f"{prog}: {path}: cannot read ({exc.strerror or exc})", file=sys.stderr)
+        except (UnicodeDecodeError, ValueError, RecursionError) as exc:
+            bad += 1
+            print(f"{prog}: {path}: not JSON ({str(exc)[:80]})", file=sys.stderr)
+    if not sessions:
+        return _fail(prog, "no session could be read")
+    rows = aggregate(sessions)
+    print(f"{len(sessions)} session(s), {bad} rejected; mean and SD in %, beside the paper's "
+          "Table II (10 subjects each)")
+    for line in table_lines(rows):
+        print(line)
+    if args.report_json is not None:
+        try:
+            args.report_json.write_text(json.dumps({"rows": rows, "rejected": bad}, indent=1)
+                                        + "\n")
+        except OSError as exc:
+            print(f"{prog}: --json {args.report_json}: cannot write ({exc.strerror or exc})",
+                  file=sys.stderr)
+            return EXIT_ERROR
+    return EXIT_USAGE if bad else EXIT_OK
 
 
 # ---------------------------------------------------------------- flyer score / plot

@@ -1,0 +1,223 @@
+"""A person flies the course: the daemon with the rig's devices, scored as it flies.
+
+`LiveScorer` is pure (positions and the flight's own clock in, waypoint results out): the
+same `CourseScorer` as the model's course (the plane through each waypoint, the Gaussian
+of the crossing's distance), plus the live rule for a waypoint never reached: past
+`waypoint_timeout_s` on one waypoint it is given up (LOST, 0 %) and the person flies on to
+the next. A real vehicle cannot be put back in front of the next cloud as the model's
+simulator does after a crash, so the live course does not teleport the simulated one
+either; the floor and the fence keep the flight off the ground.
+
+`LiveCourse` wires it to a running `Daemon`: it samples the vehicle's position at the
+tick rate while flyer steers (phase STEER), feeds the view's course progress, and sets
+the stop event when every waypoint is resolved or the time is up. `session_record` is
+the session's JSON, in the shape of one pilot of `flyer course --json`.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import math
+import time
+from dataclasses import dataclass, field
+from typing import Any
+
+from flyer.course.course import Course
+from flyer.course.scoring import CourseScore, CourseScorer, Outcome, WaypointResult
+
+SESSION_KIND = "flyer-course-session"
+SESSION_VERSION = 1
+PROGRESS_RESULTS = 200  # the view gets at most this many results (84 in the paper)
+
+
+def input_device(paddles_source: str) -> str:
+    """The paper's input device of a paddle source: Birdly's paddles, or the RC remote."""
+    if paddles_source in ("serial", "ascii"):
+        return "birdly"
+    if paddles_source == "joystick":
+        return "rc"
+    return paddles_source  # scripted, none: not a person's input
+
+
+@dataclass(slots=True)
+class LiveScorer:
+    course: Course
+    waypoint_timeout_s: float = 30.0
+    scorer: CourseScorer = field(init=False)
+    target_since_s: float = math.nan
+    lost: int = 0
+    samples: int = 0
+    flying_s: float = 0.0
+    below_floor_s: float = 0.0
+    _last_t_s: float = math.nan
+
+    def __post_init__(self) -> None:
+        self.scorer = CourseScorer(self.course)
+
+    @property
+    def done(self) -> bool:
+        return self.scorer.done
+
+    def update(self, t_s: float, north_m: float, east_m: float, alt_m: float,
+               floor_m: float = math.nan) -> list[WaypointResult]:  # fmt: skip
+        """One sample of a flight being steered, on the flight's clock (s)."""
+        if not math.isfinite(self.target_since_s):
+            self.target_since_s = t_s
+        if math.isfinite(self._last_t_s) and t_s > self._last_t_s:
+            dt_s = t_s - self._last_t_s
+            self.flying_s += dt_s
+            if alt_m < floor_m:
+                self.below_floor_s += dt_s
+        self._last_t_s = t_s
+        self.samples += 1
+        done = self.scorer.update(t_s, north_m, east_m, alt_m)
+        if done:
+            self.target_since_s = t_s
+        elif not self.scorer.done and t_s - self.target_since_s > self.waypoint_timeout_s:
+            given_up = self.scorer.give_up(t_s, Outcome.LOST)
+            if given_up is not None:
+                self.lost += 1
+                done = [given_up]
+            self.target_since_s = t_s
+        return done
+
+    def pause(self) -> None:
+        """Not steering (a failsafe hover, the safety pilot's mode): the track breaks."""
+        self.scorer.break_track()
+        self._last_t_s = math.nan
+
+    def distance_to_target_m(self, north_m: float, east_m: float, alt_m: float) -> float:
+        if self.scorer.done:
+            return math.nan
+        w = self.course.waypoints[self.scorer.target]
+        return math.dist((north_m, east_m, alt_m), (w.north_m, w.east_m, w.alt_m))
+
+    def progress(self, north_m: float = math.nan, east_m: float = math.nan,
+                 alt_m: float = math.nan) -> dict[str, Any]:  # fmt: skip
+        """What the view shows of the course: the next waypoint, the scores so far."""
+        results = self.scorer.results
+        mean = (sum(r.score_pct for r in results) / len(results)) if results else math.nan
+        d = self.distance_to_target_m(north_m, east_m, alt_m)
+        return {
+            "target": self.scorer.target, "count": len(self.course.waypoints),
+            "done": self.scorer.done,
+            "mean_pct": round(mean, 2) if math.isfinite(mean) else None,
+            "distance_m": round(d, 1) if math.isfinite(d) else None,
+            "results": [{"index": r.index, "outcome": str(r.outcome),
+                         "score_pct": round(r.score_pct, 2)}
+                        for r in results[-PROGRESS_RESULTS:]],
+        }  # fmt: skip
+
+    def finish(self) -> CourseScore:
+        return self.scorer.finish()
+
+
+def session_record(
+    score: CourseScore, scorer: LiveScorer, *, subject: str, mapping: str,
+    paddles_source: str, course: Course, course_path: str, config_path: str,
+    speed_mps: float, rate_hz: float, started_unix_s: float, flight_dir: str | None,
+    stopped_by: str,
+) -> dict[str, Any]:
+    """One session: the fields of a pilot of `flyer course --json`, and who flew how."""
+    return {
+        "kind": SESSION_KIND, "version": SESSION_VERSION,
+        "subject": subject, "pilot": "live", "mapping": mapping,
+        "input": input_device(paddles_source), "paddles_source": paddles_source,
+        "course": course_path, "course_seed": course.seed,
+        "waypoint_count": len(course.waypoints), "course_length_m": round(course.length_m(), 1),
+        "config": config_path, "speed_mps": speed_mps, "rate_hz": rate_hz,
+        "started_unix_s": round(started_unix_s, 3), "flight_dir": flight_dir,
+        "completed": scorer.done, "stopped_by": stopped_by,
+        "mean_pct": round(score.mean_pct, 3), "sd_pct": round(score.sd_pct, 3),
+        "passed": score.count(Outcome.PASSED), "missed": score.count(Outcome.MISSED),
+        "crashes": score.count(Outcome.CRASHED), "lost": score.count(Outcome.LOST),
+        "not_reached": score.count(Outcome.NOT_REACHED),
+        "flight_time_s": round(scorer.flying_s, 2),
+        "below_floor_s": round(scorer.below_floor_s, 2),
+        "waypoints": [r.as_dict() for r in score.results],
+    }  # fmt: skip
+
+
+class LiveCourse:
+    """Scores `daemon`'s flight through `course`; `run(stop)` alongside `daemon.run(stop)`."""
+
+    def __init__(self, daemon: Any, course: Course, *, max_time_s: float | None = None,
+                 waypoint_timeout_s: float = 30.0) -> None:  # fmt: skip
+        self.daemon = daemon
+        self.course = course
+        self.scorer = LiveScorer(course, waypoint_timeout_s)
+        v = daemon.cfg.controller.speed_mps
+        # as the model's course: three times the course at speed, plus a minute
+        self.max_time_s = max_time_s or 3.0 * course.length_m() / v + 60.0
+        self.stopped_by = "operator"
+        self._t0_s = math.nan
+
+    def progress(self) -> dict[str, Any]:
+        s = self.daemon.session
+        if s is None:
+            return self.scorer.progress()
+        return self.scorer.progress(s.north_m, s.east_m, s.relative_alt_m)
+
+    async def run(self, stop: asyncio.Event) -> None:
+        from flyer.daemon import Phase  # the daemon imports the world; only at run time
+
+        d = self.daemon
+        period_s = 1.0 / d.cfg.vehicle.rate_hz
+        floor_m = d.cfg.safety.floor_m
+        steering = False
+        while not stop.is_set():
+            await asyncio.sleep(period_s)
+            s = d.session
+            if s is None or d.phase != Phase.STEER:
+                if steering:
+                    self.scorer.pause()
+                steering = False
+                continue
+            now_s = time.monotonic()
+            if not math.isfinite(self._t0_s):
+                self._t0_s = now_s
+            steering = True
+            for result in self.scorer.update(now_s - self._t0_s, s.north_m, s.east_m,
+                                             s.relative_alt_m, floor_m):  # fmt: skip
+                if d.recorder is not None:  # the events log: each waypoint as it resolves
+                    d.recorder.event("waypoint", **result.as_dict())
+            if self.scorer.done:
+                self.stopped_by = "course complete"
+                stop.set()
+            elif now_s - self._t0_s > self.max_time_s:
+                self.stopped_by = "time up"
+                stop.set()
+
+
+async def fly_live_course(
+    cfg: Any, course: Course, *, stop: asyncio.Event, subject: str,
+    view_at: tuple[str, int] | None, course_path: str, config_path: str,
+    watch_terminal: bool = False, on_daemon: Any = None, max_time_s: float | None = None,
+) -> tuple[dict[str, Any], dict[str, Any]]:
+    """Fly the course with the config's devices until it is complete, the time is up or
+    `stop` is set; (session record, daemon summary)."""
+    from flyer.daemon import Daemon
+    from flyer.view.live import attach_live_view
+
+    daemon = Daemon(cfg, watch_terminal=watch_terminal)
+    live = LiveCourse(daemon, course, max_time_s=max_time_s)
+    if view_at is not None:
+        attach_live_view(daemon, *view_at, course=course, course_progress=live.progress,
+                         title=f"subject {subject}")  # fmt: skip
+    if on_daemon is not None:
+        on_daemon(daemon, live)
+    started_unix_s = time.time()
+    async with asyncio.TaskGroup() as tg:
+        tg.create_task(live.run(stop), name="course")
+        summary = await daemon.run(stop)
+        stop.set()
+    if daemon.view is not None:
+        summary["view"] = daemon.view.stats()
+    record = session_record(
+        live.scorer.finish(), live.scorer, subject=subject, mapping=cfg.controller.mode,
+        paddles_source=cfg.inputs.paddles.source, course=course, course_path=course_path,
+        config_path=config_path, speed_mps=cfg.controller.speed_mps,
+        rate_hz=cfg.vehicle.rate_hz, started_unix_s=started_unix_s,
+        flight_dir=summary.get("flight_dir"), stopped_by=live.stopped_by,
+    )
+    return record, summary

@@ -1,0 +1,215 @@
+"""A person flies the course live: the RC baseline's joystick, a scripted js_event device
+on a pty, the daemon flying the embedded vehicle; then `flyer course report` reads it."""
+
+import asyncio
+import contextlib
+import json
+import math
+import os
+import time
+import tty
+
+import pytest
+import yaml
+
+from flyer.cli import main
+from flyer.course.course import course_from_data
+from flyer.course.live import LiveScorer, fly_live_course, input_device
+from flyer.course.pilot_model import HumanPilot, PilotParams, perceive
+from flyer.course.report import SessionError, aggregate, check_session
+from flyer.course.scoring import Outcome
+from flyer.devices.calibration import axes_for_hands
+from flyer.devices.protocols import JS_EVENT_AXIS, JS_EVENT_INIT, encode_js_event
+
+# A short course ahead of home's takeoff: five clouds 40-45 m apart, turning and climbing.
+COURSE = {"version": 1, "start": [0, 0, 24],
+          "waypoints": [[45, 5, 26], [85, 20, 28], [120, 45, 30], [145, 80, 30],
+                        [155, 120, 28]]}  # fmt: skip
+
+
+class ScriptedStick:
+    """A person holding an RC transmitter in joystick mode: they look at the drone (the
+    daemon's view of it, as the goggles show), steer at the next cloud as the pilot model
+    does, and the stick's axes go out as 8-byte js_event records on a pty."""
+
+    def __init__(self, cfg, course):
+        self.master, self.slave = os.openpty()
+        tty.setraw(self.slave)
+        os.set_blocking(self.master, False)
+        self.path = os.ttyname(self.slave)
+        self.js = cfg.inputs.paddles.joystick
+        self.pilot = HumanPilot(PilotParams(), cfg.controller, seed=3)
+        self.course = course
+        self.t0 = time.monotonic()
+        self.events = 0
+        self.daemon = self.live = None
+
+    def write(self, value, kind, number):
+        ms = int((time.monotonic() - self.t0) * 1000)
+        with contextlib.suppress(BlockingIOError, OSError):
+            os.write(self.master, encode_js_event(ms, value, kind, number))
+            self.events += 1
+
+    async def run(self):
+        for axis in (self.js.roll_axis, self.js.pitch_axis):
+            self.write(0, JS_EVENT_AXIS | JS_EVENT_INIT, axis)
+        last = time.monotonic()
+        while True:
+            await asyncio.sleep(0.02)
+            now = time.monotonic()
+            dt, last = now - last, now
+            d = self.daemon
+            s = d.session if d is not None else None
+            if s is None or not math.isfinite(s.north_m) or self.live.scorer.done:
+                continue
+            w = self.course.waypoints[self.live.scorer.scorer.target]
+            fb = d.feedback.value
+            cue = perceive(now, s.north_m, s.east_m, s.relative_alt_m, s.vn_mps, s.ve_mps,
+                           s.yaw_rad, w.north_m, w.east_m, w.alt_m,
+                           fb.platform_roll_rad if fb else 0.0,
+                           fb.platform_pitch_rad if fb else 0.0)
+            hands = self.pilot.update(cue, now, dt)
+            roll, pitch = axes_for_hands(hands.left_deg, hands.right_deg, self.js)
+            self.write(roll, JS_EVENT_AXIS, self.js.roll_axis)
+            self.write(pitch, JS_EVENT_AXIS, self.js.pitch_axis)
+
+    def close(self):
+        for fd in (self.master, self.slave):
+            with contextlib.suppress(OSError):
+                os.close(fd)
+
+
+async def test_rc_pilot_flies_the_course_live_and_the_report_reads_the_session(
+        make_config, tmp_path, capsys):
+    course = course_from_data(COURSE)
+    cfg = make_config(inputs={"paddles": {"source": "joystick", "rate_hz": 50}})
+    stick = ScriptedStick(cfg, course)
+    cfg = make_config(inputs={"paddles": {"source": "joystick", "rate_hz": 50,
+                                          "joystick": {"device": stick.path}}})
+
+    def seen(daemon, live):
+        stick.daemon, stick.live = daemon, live
+
+    feeder = asyncio.create_task(stick.run())
+    stop = asyncio.Event()
+    try:
+        record, summary = await asyncio.wait_for(fly_live_course(
+            cfg, course, stop=stop, subject="S07", view_at=("127.0.0.1", 0),
+            course_path="course.yaml", config_path="rig.yaml", on_daemon=seen,
+            max_time_s=60.0), 90)
+    finally:
+        feeder.cancel()
+        with contextlib.suppress(asyncio.CancelledError):
+            await feeder
+        stick.close()
+
+    # The stick flew it: js_event records decoded by flyer's joystick source, and the
+    # vehicle received every setpoint flyer sent.
+    paddles = summary["devices"]["paddles"]
+    assert paddles["source"] == "joystick" and paddles["samples"] > 100
+    assert stick.events > 100
+    assert summary["sim_vehicle"]["setpoints"] == summary["commands_sent"]
+    # ...through the whole course, every waypoint resolved, most of them passed close.
+    assert record["completed"] is True and record["stopped_by"] == "course complete"
+    assert record["input"] == "rc" and record["mapping"] == "attitude"
+    assert record["subject"] == "S07" and record["pilot"] == "live"
+    assert len(record["waypoints"]) == len(course.waypoints)
+    assert record["not_reached"] == 0
+    assert record["passed"] >= 4, record["waypoints"]
+    assert record["mean_pct"] > 50.0
+    assert record["flight_time_s"] > 10.0
+    # The view served the course to whoever watched.
+    assert summary["view"]["frame_errors"] == 0
+
+    path = tmp_path / "s07.json"
+    path.write_text(json.dumps(record))
+    code = main(["course", "report", str(path), "--json", str(tmp_path / "table.json")])
+    out, err = capsys.readouterr()
+    assert code == 0, err
+    assert "attitude" in out and "rc" in out and "71.1 ± 37.0" in out
+    rows = json.loads((tmp_path / "table.json").read_text())["rows"]
+    assert rows[0]["mapping"] == "attitude" and rows[0]["input"] == "rc"
+    assert rows[0]["mean_pct"] == pytest.approx(record["mean_pct"], abs=0.01)
+
+
+def test_live_scorer_gives_a_waypoint_up_after_its_timeout_and_flies_on():
+    course = course_from_data(COURSE)
+    sc = LiveScorer(course, waypoint_timeout_s=5.0)
+    # hovering at the start, never crossing anything: waypoint 0 is given up at 5 s
+    results = [r for t in range(0, 70) for r in sc.update(t * 0.1, 0.0, 0.0, 24.0)]
+    assert [(r.index, r.outcome) for r in results] == [(0, Outcome.LOST)]
+    # then flying straight through waypoint 1's centre from before its plane
+    results = [r for k in range(0, 30) for r in sc.update(7.0 + k * 0.1, 75 + k, 17.5, 28.0)]
+    assert results[0].index == 1 and results[0].outcome == Outcome.PASSED
+    assert results[0].score_pct > 95.0
+    assert sc.progress()["target"] == 2 and sc.progress()["results"][0]["outcome"] == "lost"
+
+
+def test_input_device_names_the_papers_devices():
+    assert input_device("serial") == input_device("ascii") == "birdly"
+    assert input_device("joystick") == "rc"
+
+
+def _session(subject, mapping, device, scores):
+    return {"kind": "flyer-course-session", "version": 1, "subject": subject,
+            "mapping": mapping, "input": device, "completed": True,
+            "waypoints": [{"score_pct": s} for s in scores]}  # fmt: skip
+
+
+def test_report_rows_are_table_ii_mean_and_sd_per_mapping_and_device():
+    sessions = [check_session(_session(f"S{i}", "attitude", "birdly", [90.0 + i, 100.0]), f"s{i}")
+                for i in range(3)]
+    sessions.append(check_session(_session("S9", "angular_velocity", "rc", [50.0, 70.0]), "x"))
+    rows = aggregate(sessions)
+    att, ang = rows
+    assert (att["mapping"], att["input"], att["subjects"]) == ("attitude", "birdly", 3)
+    assert att["mean_pct"] == pytest.approx(95.5)  # subject means 95, 95.5, 96
+    assert att["sd_between_subjects_pct"] == pytest.approx(0.5)
+    assert att["paper_mean_pct"] == 97.3 and ang["paper_mean_pct"] == 74.7
+    assert ang["sd_between_subjects_pct"] is None  # one subject: no SD
+
+
+@pytest.mark.parametrize("doc, needle", [
+    ([], "not a session"),
+    ({"kind": "x", "version": 1}, "kind"),
+    (_session("S", "attitude", "rc", [101.0]), "score_pct"),
+    (_session("S", "attitude", "rc", [float("nan")]), "score_pct"),
+    (_session("", "attitude", "rc", [1.0]), "subject"),
+])
+def test_report_rejects_a_bad_session_by_name(doc, needle):
+    with pytest.raises(SessionError) as exc:
+        check_session(doc, "bad.json")
+    assert any(needle in p and p.startswith("bad.json") for p in exc.value.problems)
+
+
+def test_report_cli_says_which_file_is_bad_and_exits_2(tmp_path, capsys):
+    good = tmp_path / "good.json"
+    good.write_text(json.dumps(_session("S1", "attitude", "rc", [80.0, 60.0])))
+    bad = tmp_path / "bad.json"
+    bad.write_bytes(b"\xff\xfe not json")
+    code = main(["course", "report", str(good), str(bad), str(tmp_path / "missing.json")])
+    out, err = capsys.readouterr()
+    assert code == 2
+    assert "1 session(s), 2 rejected" in out and "70.0" in out
+    assert f"{bad}: not JSON" in err and "missing.json: cannot read" in err
+    assert "Traceback" not in err
+    assert main(["course", "report", str(bad)]) == 2
+
+
+def test_live_course_with_a_view_port_in_use_is_one_line_exit_2(tmp_path, capsys):
+    import socket
+
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        s.listen()
+        port = s.getsockname()[1]
+        course = tmp_path / "c.yaml"
+        course.write_text(yaml.safe_dump(COURSE))
+        cfg = tmp_path / "rig.yaml"
+        cfg.write_text(yaml.safe_dump({"records": {"enabled": False},
+                                       "logging": {"level": "error"}}))
+        code = main(["course", "--pilot", "live", "--config", str(cfg), "--course",
+                     str(course), "--view", f"127.0.0.1:{port}", "--max-time", "5"])
+    _, err = capsys.readouterr()
+    assert code == 2
+    assert f"127.0.0.1:{port}: cannot listen" in err and "Traceback" not in err
