@@ -20,10 +20,17 @@ def register(sub: Any) -> None:
     )
     p.add_argument("flight_dir", type=Path, metavar="FLIGHT_DIR", help="the flight's folder")
     p.add_argument("--json", action="store_true", help="print the summary as JSON")
+    p.add_argument("--view", nargs="?", const="", default=None, metavar="HOST:PORT",
+                   help="show the flight in the pilot and operator views, with a time slider "
+                   "(default 127.0.0.1:8080; until Ctrl-C)")
+    p.add_argument("--course", type=Path, default=None, metavar="COURSE.yaml",
+                   help="with --view: draw this course's waypoints")
     p.set_defaults(handler=cmd_replay)
 
 
 def cmd_replay(args: argparse.Namespace) -> int:
+    if args.view is not None:
+        return cmd_replay_view(args)
     from flyer.records.replay import NotAFlight, iter_summary_rows, summarise_flight
 
     try:
@@ -42,4 +49,57 @@ def cmd_replay(args: argparse.Namespace) -> int:
     width = max(len(label) for label, _ in rows)
     for label, value in rows:
         print(f"{label:<{width}}  {value}")
+    return EXIT_OK
+
+
+def cmd_replay_view(args: argparse.Namespace) -> int:
+    import asyncio
+
+    from flyer import logs
+    from flyer.cli import install_signals, run_reporting_link_errors
+    from flyer.records.replay import NotAFlight, flight_timeline
+    from flyer.view.replay import make_replay_server
+    from flyer.view.server import ViewError, parse_view_address
+
+    prog = "flyer replay"
+    try:
+        host, port = parse_view_address(args.view)
+    except ValueError as exc:
+        print(f"{prog}: --view: {exc}", file=sys.stderr)
+        return EXIT_USAGE
+    course = None
+    if args.course is not None:
+        from flyer.course.course import CourseError, load_course
+
+        try:
+            course = load_course(args.course)
+        except CourseError as exc:
+            for line in exc.problems:
+                print(f"{prog}: {line}", file=sys.stderr)
+            return EXIT_USAGE
+    try:
+        timeline, cfg_data = flight_timeline(args.flight_dir)
+    except NotAFlight as exc:
+        print(f"{prog}: {exc}", file=sys.stderr)
+        return EXIT_USAGE
+    except OSError as exc:
+        where = exc.filename or args.flight_dir
+        print(f"{prog}: {where}: cannot read ({exc.strerror or exc})", file=sys.stderr)
+        return EXIT_USAGE
+    logs.configure("info", False)
+    server = make_replay_server(timeline, cfg_data, host, port, course=course,
+                                title=str(args.flight_dir))
+    print(f"{prog}: {len(timeline['frames'])} frames, {timeline['duration_s']:.0f} s; "
+          f"{server.url}pilot and {server.url}operator (Ctrl-C to stop)", file=sys.stderr)
+
+    async def main() -> None:
+        stop = asyncio.Event()
+        install_signals(stop)
+        async with asyncio.TaskGroup() as tg:  # a server that fails ends the wait
+            task = tg.create_task(server.run(), name="view")
+            await stop.wait()
+            task.cancel()
+
+    if run_reporting_link_errors(main, ViewError, prog) is None:
+        return EXIT_USAGE
     return EXIT_OK

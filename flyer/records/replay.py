@@ -431,3 +431,42 @@ def iter_summary_rows(s: dict[str, Any]) -> Iterable[tuple[str, str]]:
             + (", torn end" if f["tlog_truncated_bytes"] or f["events_truncated_bytes"] else "")
         ),
     )
+
+
+# ------------------------------------------------------------ flyer replay FLIGHT --view
+_TIMELINE_TYPES = ("LOCAL_POSITION_NED", "ATTITUDE", "GLOBAL_POSITION_INT", "HEARTBEAT")
+_TIMELINE_EVENTS = ("phase", "input", "feedback", "command", "latency", "failsafe", "waypoint")
+
+
+def flight_timeline(folder: str | Path) -> tuple[dict[str, Any], dict[str, Any]]:
+    """(timeline, config data) of the flight in `folder` for the view: its frames at 10 Hz
+    (flyer.view.timeline) from the tlog and the events, merged in time order. Raises
+    NotAFlight (one line) as `summarise_flight` does; OSError if a file cannot be read."""
+    import heapq
+
+    from flyer.records.tlog import read_tlog
+    from flyer.view.timeline import Timeline
+
+    folder = Path(folder)
+    if not folder.is_dir():
+        raise NotAFlight(f"{folder}: no such flight folder")
+    tlog, events = folder / TLOG_FILE, folder / EVENTS_FILE
+    if not tlog.is_file():
+        raise NotAFlight(f"{folder}: not a flight folder (no {TLOG_FILE})")
+    cfg = _load_config(folder / CONFIG_FILE)
+    target = _dig(cfg, "vehicle", "target_system")
+    timeline = Timeline(target_system=target if isinstance(target, int) else 1,
+                        mode_names=dict(COPTER_MODES))  # fmt: skip
+    messages = ((t, 0, msg) for t, msg in read_tlog(tlog, _TIMELINE_TYPES)
+                if getattr(msg, "_link", 0) != LINK_SENT)
+    evs = ((ev["t"], 1, ev) for ev in (read_events(events, _TIMELINE_EVENTS)
+                                       if events.is_file() else ())
+           if isinstance(ev.get("t"), int | float))
+    for t_unix_s, source, item in heapq.merge(messages, evs, key=lambda x: (x[0], x[1])):
+        if source == 0:
+            timeline.add_message(t_unix_s, item)
+        else:
+            timeline.add_event(item)
+    if not timeline.frames:
+        raise NotAFlight(f"{folder}: its tlog has no LOCAL_POSITION_NED to show")
+    return timeline.result(), cfg

@@ -9,11 +9,13 @@ import itertools
 import math
 import time
 
-from view_helpers import ThreadFlight
+from view_helpers import ThreadFlight, ThreadServer
 
 from flyer.daemon import Phase
+from flyer.records.replay import flight_timeline
 from flyer.records.tlog import LINK_SENT, read_tlog
 from flyer.view.live import attach_live_view
+from flyer.view.replay import make_replay_server
 
 SAMPLES = 50  # page reads, 0.1 s apart, while the drone flies
 READ_ONLY_PROBE = (
@@ -96,3 +98,28 @@ def test_pages_load_connect_and_the_drone_moves_as_the_vehicle_flies(browser, ma
     flown = sum(math.dist((a["n"], a["e"]), (b["n"], b["e"]))
                 for a, b in itertools.pairwise(samples))
     assert flown > 30.0 and moved > 1.0, f"the drone did not move on the page ({flown:.1f} m)"
+
+    # The same flight replayed: the slider puts the drone where the recording says.
+    timeline, cfg_data = flight_timeline(flight.folder)
+    frames = timeline["frames"]
+    server = ThreadServer(make_replay_server(timeline, cfg_data, "127.0.0.1", 0)).start()
+    errors.clear()
+    context = browser.new_context(viewport={"width": 960, "height": 540})
+    try:
+        page = context.new_page()
+        _watch(page, errors)
+        page.goto(server.url + "pilot")
+        page.wait_for_function("window.flyerView && window.flyerView.last", timeout=10_000)
+        k = len(frames) * 2 // 3
+        page.eval_on_selector("#replay-slider", "(s, k) => { document.querySelector("
+                              "'#replay-play').click(); s.value = k;"
+                              " s.dispatchEvent(new Event('input')); }", k)
+        drawn = page.evaluate("window.flyerView.drone()")
+    finally:
+        context.close()
+        server.stop()
+    assert errors == [], errors
+    want = frames[k]["pos"]
+    assert math.dist((drawn["n"], drawn["e"], drawn["up"]), (want["n"], want["e"], want["up"])) \
+        < 0.01
+    assert drawn["seq"] == frames[k]["seq"]

@@ -9,6 +9,7 @@ are plain attribute reads of ints and lists.
 from __future__ import annotations
 
 import asyncio
+import contextlib
 import os
 import shutil
 import threading
@@ -110,3 +111,39 @@ class ThreadFlight:
         assert self.daemon is not None and self.daemon.recorder is not None
         assert self.daemon.recorder.folder is not None
         return Path(self.daemon.recorder.folder)
+
+
+class ThreadServer:
+    """A ViewServer on a loop in a thread (the replay's, with no daemon)."""
+
+    def __init__(self, server: Any) -> None:
+        self.server = server
+        self._loop: asyncio.AbstractEventLoop | None = None
+        self._task: asyncio.Task[None] | None = None
+        self._thread = threading.Thread(target=self._main, name="view", daemon=True)
+
+    def _main(self) -> None:
+        async def run() -> None:
+            self._loop = asyncio.get_running_loop()
+            self._task = asyncio.current_task()
+            await self.server.run()
+
+        with contextlib.suppress(asyncio.CancelledError):
+            asyncio.run(run())
+
+    def start(self) -> ThreadServer:
+        self._thread.start()
+        end = time.monotonic() + 10
+        while self.server.bound_port is None:
+            assert time.monotonic() < end, "the replay server did not start"
+            time.sleep(0.02)
+        return self
+
+    @property
+    def url(self) -> str:
+        return f"http://127.0.0.1:{self.server.bound_port}/"
+
+    def stop(self) -> None:
+        if self._loop is not None and self._task is not None:
+            self._loop.call_soon_threadsafe(self._task.cancel)
+        self._thread.join(5)

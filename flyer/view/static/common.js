@@ -29,6 +29,7 @@ function startReplay(scene, onFrame) {
   const bar = el("replay");
   if (!bar) return;
   bar.hidden = false;
+  document.body.classList.add("replay");
   fetch("/timeline.json").then((r) => r.json()).then((tl) => {
     const frames = tl.frames || [];
     if (!frames.length) { setStatus("replay: no frames", false); return; }

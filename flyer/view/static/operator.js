@@ -150,7 +150,7 @@ function text(f) {
   el("phase").textContent = f.phase;
   el("mode").textContent = f.mode;
   el("armed").textContent = f.armed ? "armed" : "disarmed";
-  el("commands").textContent = f.commands_sent;
+  el("commands").textContent = f.commands_sent ?? "–";
   const fs = f.failsafes || [];
   el("fs").textContent = fs.length ? "FAILSAFE: " + fs.join(", ") : "no failsafe";
   el("fs").className = fs.length ? "fs-on" : "";
