@@ -138,6 +138,10 @@ async def _measure(args: argparse.Namespace) -> dict[str, Any]:
     freeze_startup_objects()  # as flyer run does
     d = BenchDaemon(cfg)
     p = _instrument(d)
+    if args.view_clients >= 0:  # the browser view on, with this many pages (benchmarks.view)
+        from flyer.view.live import attach_live_view
+
+        attach_live_view(d, "127.0.0.1", 0)
     stop = asyncio.Event()
     run = asyncio.create_task(d.run(stop))
     started_s = time.monotonic()
@@ -149,6 +153,7 @@ async def _measure(args: argparse.Namespace) -> dict[str, Any]:
             return {"error": f"never reached {want[0]} (phase {d.phase})", "summary": summary}
         await asyncio.sleep(0.05)
     await asyncio.sleep(0.5)  # past the first steering ticks
+    clients = await _start_view_clients(d, args) if args.view_clients > 0 else None
     windows = []
     prof = None
     if args.profile:
@@ -168,9 +173,15 @@ async def _measure(args: argparse.Namespace) -> dict[str, Any]:
     if prof is not None:
         prof.disable()
         prof.dump_stats(args.profile)
+    view_clients = None
+    if clients is not None:  # not on the loop: a browser takes a second to close
+        view_clients = await asyncio.get_running_loop().run_in_executor(
+            None, _stop_view_clients, clients)
+    view = d.view.stats() if d.view is not None else None
     stop.set()
     summary = await run
     return {
+        "view": view, "view_clients": view_clients,
         "rate_hz": cfg.vehicle.rate_hz,
         "start_to_measure_s": round(time.monotonic() - started_s, 3),
         "windows": windows,
@@ -178,6 +189,30 @@ async def _measure(args: argparse.Namespace) -> dict[str, Any]:
         "phase_at_end": str(d.phase),
         "summary": {k: summary.get(k) for k in SUMMARY_KEYS},
     }
+
+
+async def _start_view_clients(d: BenchDaemon, args: argparse.Namespace) -> Any:
+    import subprocess
+
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "benchmarks.view_clients", "--port", str(d.view.bound_port),
+         "--n", str(args.view_clients), "--kind", args.view_kind,
+         "--nice", str(args.view_nice)],
+        stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True,
+    )  # fmt: skip
+    loop = asyncio.get_running_loop()
+    line = await loop.run_in_executor(None, proc.stdout.readline)  # type: ignore[union-attr]
+    if not line:
+        raise RuntimeError(f"view clients ({args.view_kind}) did not start")
+    await asyncio.sleep(1.0)  # past the pages' own start (a browser's first frames)
+    return proc
+
+
+def _stop_view_clients(proc: Any) -> Any:
+    proc.stdin.close()
+    line = proc.stdout.readline()
+    proc.wait(timeout=20)
+    return json.loads(line) if line else None
 
 
 def main() -> None:
@@ -188,6 +223,10 @@ def main() -> None:
     ap.add_argument("--start-timeout-s", type=float, default=30.0)
     ap.add_argument("--profile", default=None, help="cProfile the measured windows to FILE")
     ap.add_argument("--no-wait-steer", dest="wait_steer", action="store_false")
+    ap.add_argument("--view-clients", type=int, default=-1,
+                    help="serve the view (0: with no page) and open this many pages")
+    ap.add_argument("--view-kind", choices=("ws", "chromium"), default="ws")
+    ap.add_argument("--view-nice", type=int, default=0)
     args = ap.parse_args()
     from flyer import logs
 

@@ -77,6 +77,7 @@ def _stop(proc: subprocess.Popen[str]) -> None:
 def run_flyer(
     rate_hz: float, windows: int, window_s: float, *, wait_steer: bool = True,
     start_timeout_s: float = 30.0, profile: str | None = None,
+    extra_args: list[str] | None = None,
 ) -> dict[str, Any]:
     """One instrumented daemon run on the rig; its JSON (benchmarks.flyer_proc)."""
     procs: list[subprocess.Popen[str]] = []
@@ -108,6 +109,7 @@ def run_flyer(
                 args.append("--no-wait-steer")
             if profile:
                 args += ["--profile", profile]
+            args += extra_args or []
             flyer = subprocess.Popen(
                 _python("benchmarks.flyer_proc", *args),
                 stdin=subprocess.DEVNULL, stdout=subprocess.PIPE, stderr=subprocess.PIPE,

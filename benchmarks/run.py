@@ -17,7 +17,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from benchmarks import codec, roundtrip, tick
+from benchmarks import codec, roundtrip, tick, view
 from benchmarks.machine import machine_info
 
 DEFAULT_OUT = Path(__file__).resolve().parent / "results.json"
@@ -36,13 +36,19 @@ class Sizes:
     rt_paced: int
     codec_rounds: int
     codec_n: int
+    view_rounds: int = 0  # the view's cost (benchmarks.view): rounds of none / 3 pages
+    view_windows: int = 0
+    view_window_s: float = 0.0
+    view_browser: bool = False  # real chromium pages too (not in --smoke)
 
 
 SIZES = {
     # 60 s at 30 Hz and at 250 Hz (6 windows of 10 s), ~10 s per headroom rate.
-    "full": Sizes(6, 10.0, (30, 60, 120, 250, 500), 3, 3.5, True, 5, 1000, 150, 5, 20000),
-    "quick": Sizes(3, 5.0, (30, 60, 120, 250, 500), 2, 2.5, True, 3, 400, 60, 3, 5000),
-    "smoke": Sizes(2, 0.6, (30, 250), 2, 0.6, False, 1, 30, 4, 1, 300),
+    "full": Sizes(6, 10.0, (30, 60, 120, 250, 500), 3, 3.5, True, 5, 1000, 150, 5, 20000,
+                  3, 4, 5.0, True),
+    "quick": Sizes(3, 5.0, (30, 60, 120, 250, 500), 2, 2.5, True, 3, 400, 60, 3, 5000,
+                   2, 3, 4.0, True),
+    "smoke": Sizes(2, 0.6, (30, 250), 2, 0.6, False, 1, 30, 4, 1, 300, 1, 2, 0.6, False),
 }
 
 # design §7, beside each figure: (key, limit, "<" or "<=" or ">=" , what)
@@ -55,6 +61,10 @@ TARGETS: list[tuple[str, float, str]] = [
     ("cpu_30hz_pct", 3.0, "<"),
     ("rtt_flyer_30hz_median_us", 100.0, "<="),
     ("headroom_max_rate_hz", 250.0, ">="),
+    # issue 14: three open pages against none, the tick's jitter p99 at most 10 % worse
+    ("ratio_view_ws3_over_none_p99", view.RATIO_LIMIT, "<="),
+    ("ratio_view_pages3_over_none_p99", view.RATIO_LIMIT, "<="),
+    ("ratio_view_pages3_niced_over_none_p99", view.RATIO_LIMIT, "<="),
 ]
 
 
@@ -62,6 +72,14 @@ def _one(value: float | None) -> dict[str, Any]:
     ok = value is not None and math.isfinite(value)
     v = round(value, 3) if ok else None  # type: ignore[arg-type]
     return {"median": v, "min": v, "max": v, "runs": 1 if ok else 0}
+
+
+def collect_view(sizes: Sizes, log: Any) -> dict[str, Any]:
+    """`--only view`: the view's figures alone (about 3 minutes at --quick)."""
+    vw = view.measure(sizes.view_rounds, sizes.view_windows, sizes.view_window_s,
+                      sizes.wait_steer, sizes.view_browser, log)
+    return {"figures": vw["figures"], "details": {"view": vw["details"]},
+            "mavproxy": {"available": False, "version": None, "reason": "--only view"}}
 
 
 def collect(sizes: Sizes, use_mavproxy: bool, log: Any) -> dict[str, Any]:
@@ -89,6 +107,11 @@ def collect(sizes: Sizes, use_mavproxy: bool, log: Any) -> dict[str, Any]:
                          sizes.headroom_window_s, sizes.wait_steer)  # fmt: skip
     figures["headroom_max_rate_hz"] = _one(head["max_rate_hz"])
     details["headroom"] = head
+    if sizes.view_rounds:
+        vw = view.measure(sizes.view_rounds, sizes.view_windows, sizes.view_window_s,
+                          sizes.wait_steer, sizes.view_browser, log)
+        figures.update(vw["figures"])
+        details["view"] = vw["details"]
     log("round trip: floor, flyer, MAVProxy ...")
     rt = roundtrip.measure(sizes.rt_rounds, sizes.rt_b2b, sizes.rt_paced,
                            use_mavproxy=use_mavproxy)  # fmt: skip
@@ -156,6 +179,8 @@ def main(argv: list[str] | None = None) -> int:
     mode.add_argument("--smoke", action="store_true", help="tiny sizes, seconds (the tests)")
     ap.add_argument("--out", type=Path, default=DEFAULT_OUT, help=f"JSON file ({DEFAULT_OUT})")
     ap.add_argument("--no-mavproxy", action="store_true", help="skip the MAVProxy path")
+    ap.add_argument("--only", choices=("view",), default=None,
+                    help="view: only the view's cost to the tick (three pages against none)")
     args = ap.parse_args(argv)
     name = "smoke" if args.smoke else "quick" if args.quick else "full"
 
@@ -168,7 +193,10 @@ def main(argv: list[str] | None = None) -> int:
         "started": dt.datetime.now(dt.UTC).strftime("%Y-%m-%dT%H:%M:%SZ"),
         "machine": machine_info(),
     }
-    result.update(collect(SIZES[name], not args.no_mavproxy, log))
+    if args.only == "view":
+        result.update(collect_view(SIZES[name], log))
+    else:
+        result.update(collect(SIZES[name], not args.no_mavproxy, log))
     result["targets"] = verdicts(result["figures"])
     result["duration_s"] = round(time.monotonic() - t0, 1)
     args.out.parent.mkdir(parents=True, exist_ok=True)

@@ -33,6 +33,7 @@ def attach_live_view(
         host, port, rate_hz=daemon.cfg.vehicle.rate_hz,
         scene=lambda: scene_of(daemon.cfg, course=course, title=title),
         frame=frame, unix_s=unix_s, track=lambda now_s: track_point(daemon, now_s),
+        tick_count=lambda: daemon.ticks,
     )
     daemon.view = server
     return server

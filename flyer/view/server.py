@@ -30,6 +30,8 @@ from typing import Any
 import structlog
 from aiohttp import WSMsgType, web
 
+from flyer.latency.stats import RollingStats
+
 log = structlog.get_logger("flyer.view")
 
 STATIC_DIR = Path(__file__).resolve().parent / "static"
@@ -37,6 +39,9 @@ DEFAULT_HOST, DEFAULT_PORT = "127.0.0.1", 8080
 MAX_CLIENTS = 16  # a rig has one screen and an operator or two; more is a mistake
 MAX_INCOMING_BYTES = 1024  # the page sends nothing we read; anything large is refused
 CLOSE_TIMEOUT_S = 0.25  # of the daemon's 1 s exit
+PUSH_PHASE = 0.25  # of a period after the control tick
+RESYNC_S = 10.0  # find the tick's phase again this often
+TICK_POLL_S = 0.001
 
 HISTORY_HZ = 5.0  # the operator's track from before its page opened: 5 points a second
 HISTORY_POINTS = 6000  # 20 minutes of it
@@ -86,6 +91,7 @@ class ViewServer:
         frame: FrameFn | None = None, timeline: Callable[[], dict[str, Any]] | None = None,
         unix_s: Callable[[float], float] | None = None,
         track: Callable[[float], list[float] | None] | None = None,
+        tick_count: Callable[[], int] | None = None,
     ) -> None:
         self.host, self.port = host, port
         self.rate_hz = rate_hz
@@ -99,7 +105,9 @@ class ViewServer:
         self.bound_port: int | None = None
         self._seq = 0
         self._track = track
+        self._tick_count = tick_count  # the control tick's counter: push out of its way
         self.history: deque[list[float]] = deque(maxlen=HISTORY_POINTS)
+        self.push_work = RollingStats(3000)  # s each push took on the loop (with pages)
         self._next_history_s = 0.0
 
     @property
@@ -140,7 +148,10 @@ class ViewServer:
         if len(self.clients) >= MAX_CLIENTS:
             self.counters.clients_refused += 1
             raise web.HTTPServiceUnavailable(text=f"at most {MAX_CLIENTS} pages at once")
-        ws = web.WebSocketResponse(max_msg_size=MAX_INCOMING_BYTES, heartbeat=10.0)
+        # no permessage-deflate: a frame is ~1.5 kB on a local link, and compressing it
+        # per page would cost the loop more than sending it
+        ws = web.WebSocketResponse(max_msg_size=MAX_INCOMING_BYTES, heartbeat=10.0,
+                                   compress=False)
         await ws.prepare(request)
         client = _Client(ws)
         self.clients.add(client)
@@ -210,6 +221,7 @@ class ViewServer:
                 self.counters.frames_dropped += 1
             client.pending = text
             client.event.set()
+        self.push_work.add(time.monotonic() - now_s)
 
     async def run(self) -> None:
         """Serve and push until cancelled; then close every page, bounded in time."""
@@ -229,18 +241,35 @@ class ViewServer:
                      operator=self.url + "operator")  # fmt: skip
             self.ready.set()
             period_s = 1.0 / self.rate_hz
-            deadline = time.monotonic()
+            deadline = await self._after_tick(period_s)
+            resync_s = deadline + RESYNC_S
             while True:
                 self.push_once(time.monotonic())
                 deadline += period_s
                 delay_s = deadline - time.monotonic()
                 if delay_s < -period_s:  # stalled: skip ahead, never burst
                     deadline = time.monotonic()
+                if deadline >= resync_s:  # the tick re-anchors after a stall: follow it
+                    deadline = await self._after_tick(period_s)
+                    resync_s = deadline + RESYNC_S
+                    continue
                 await asyncio.sleep(max(0.0, delay_s))
         finally:
             with contextlib.suppress(Exception):
                 async with asyncio.timeout(CLOSE_TIMEOUT_S):
                     await runner.cleanup()
+
+    async def _after_tick(self, period_s: float) -> float:
+        """The push's next deadline: a quarter period after a control tick ended (the
+        feedback loop runs at half a period), so the two never wake at the same time and
+        the push's work never delays a setpoint. Without a tick to follow: now."""
+        if self._tick_count is None:
+            return time.monotonic()
+        seen = self._tick_count()
+        end_s = time.monotonic() + 2 * period_s
+        while self._tick_count() == seen and time.monotonic() < end_s:
+            await asyncio.sleep(TICK_POLL_S)
+        return time.monotonic() + period_s * PUSH_PHASE
 
     def stats(self) -> dict[str, Any]:
         c = self.counters
@@ -248,7 +277,8 @@ class ViewServer:
                 "clients_refused": c.clients_refused, "frames_built": c.frames_built,
                 "frames_sent": c.frames_sent, "frames_dropped": c.frames_dropped,
                 "incoming_ignored": c.incoming_ignored,
-                "frame_errors": c.frame_errors}  # fmt: skip
+                "frame_errors": c.frame_errors,
+                "push_work_ms": self.push_work.summary(1e3)}  # fmt: skip
 
 
 class ViewError(Exception):

@@ -170,9 +170,10 @@ function text(f) {
   el("course").textContent = c ? `waypoint ${Math.min(c.target + 1, c.count)}/${c.count} · score ${fmt(c.mean_pct, 1)} %` : "";
 }
 
-function onScene(sc) { scene = sc; track = []; rtts = []; }
+function onScene(sc) { scene = sc; track = []; rtts = []; dirty = true; }
 
 function onFrame(f, how) {
+  dirty = true;
   last = f;
   const add = (g) => {
     if (g.pos && g.pos.n !== null && g.t_s !== null) track.push([g.t_s, g.pos.n, g.pos.e, g.alt_m ?? g.pos.up]);
@@ -184,6 +185,12 @@ function onFrame(f, how) {
 }
 
 flyerView.trackLength = () => track.length;
-function draw() { drawMap(); drawAlt(); drawBody(); drawRtt(); requestAnimationFrame(draw); }
+// Redraw when a frame came, at most at the screen's rate: nothing changes in between.
+let dirty = true;
+window.addEventListener("resize", () => { dirty = true; });
+function draw() {
+  if (dirty) { dirty = false; drawMap(); drawAlt(); drawBody(); drawRtt(); }
+  requestAnimationFrame(draw);
+}
 requestAnimationFrame(draw);
 start({ onScene, onFrame, onHistory: (pts) => { track = pts.concat(track); } });

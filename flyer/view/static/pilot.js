@@ -139,9 +139,11 @@ function onScene(sc) {
     scene.add(marker);
   }
   marker.visible = clouds.length > 0;
+  dirty = true;
 }
 
 function onFrame(f) {
+  dirty = true;
   if (f.pos && f.pos.n !== null) drone.position.copy(toScene(f.pos.n, f.pos.e, f.pos.up));
   if (f.camera && f.camera.heading !== null) {
     camera.rotation.y = -f.camera.heading * DEG;
@@ -179,6 +181,16 @@ window.addEventListener("resize", () => {
   camera.aspect = window.innerWidth / window.innerHeight;
   camera.updateProjectionMatrix();
   renderer.setSize(window.innerWidth, window.innerHeight);
+  dirty = true;
 });
-renderer.setAnimationLoop(() => renderer.render(scene, camera));
+// Draw when a frame came (the tick rate), not at the screen's 60 Hz: the same picture,
+// half the work for a laptop that also runs flyer.
+let dirty = true;
+flyerView.rendered = 0;
+renderer.setAnimationLoop(() => {
+  if (!dirty) return;
+  dirty = false;
+  renderer.render(scene, camera);
+  flyerView.rendered += 1;
+});
 start({ onScene, onFrame });

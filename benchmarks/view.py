@@ -1,0 +1,78 @@
+"""The view's cost to the tick: three open pages against none, in the same run.
+
+Conditions, interleaved run by run so that the machine's drift falls on all alike:
+- `none`: flyer with its view served and no page open;
+- `ws3`: three WebSocket clients reading every frame (flyer's own cost of serving);
+- `pages3`: three real pages in Debian's headless chromium (pilot, operator, pilot) on
+  the same machine, rendering with SwiftShader: the browser's load on the 2 cores is in;
+- `pages3_niced`: the same browser started with `nice 19`, as docs/view.md advises for a
+  rig whose one laptop runs flyer and the screen's browser.
+
+Figures: the tick's jitter p99 per condition (median over runs of each run's p99 over
+all its ticks),
+the ratios against `none` (target: at most 1.10), the setpoints' drift (none lost: the
+count over whole seconds equals rate x seconds) and the frames the pages got and dropped.
+"""
+
+from __future__ import annotations
+
+import shutil
+from typing import Any
+
+from benchmarks.rig import run_flyer
+from benchmarks.stats import pct, runs
+from benchmarks.tick import summarise
+
+RATIO_LIMIT = 1.10
+
+
+def _one(kind: str, clients: int, nice: int, windows: int, window_s: float, wait_steer: bool
+         ) -> dict[str, Any]:  # fmt: skip
+    extra = ["--view-clients", str(clients), "--view-kind", kind, "--view-nice", str(nice)]
+    out = run_flyer(30.0, windows, window_s, wait_steer=wait_steer, extra_args=extra)
+    fig = summarise(out)
+    # p99 over every tick of the run (a few hundred), not per 5 s window (its 2nd largest)
+    lateness = [x for w in out.get("windows") or [] for x in w["lateness_s"]]
+    fig["pooled_p99_ms"] = pct(lateness, 99) * 1e3 if lateness else None
+    fig["view"] = out.get("view")
+    fig["view_clients"] = out.get("view_clients")
+    return fig
+
+
+def measure(rounds: int, windows: int, window_s: float, wait_steer: bool,
+            browser: bool, log: Any) -> dict[str, Any]:  # fmt: skip
+    conditions = [("none", "ws", 0, 0), ("ws3", "ws", 3, 0)]
+    if browser and shutil.which("chromium"):
+        conditions += [("pages3", "chromium", 3, 0), ("pages3_niced", "chromium", 3, 19)]
+    per: dict[str, list[dict[str, Any]]] = {c[0]: [] for c in conditions}
+    for r in range(rounds):
+        for name, kind, n, nice in conditions:
+            log(f"view: {name}, round {r + 1}/{rounds} ...")
+            per[name].append(_one(kind, n, nice, windows, window_s, wait_steer))
+    figures: dict[str, Any] = {}
+    details: dict[str, Any] = {"conditions": [c[0] for c in conditions],
+                               "browser": "pages3" in per}  # fmt: skip
+    for name, figs in per.items():
+        vals = [f["pooled_p99_ms"] for f in figs]
+        figures[f"view_{name}_jitter_p99_ms"] = runs(vals)
+        figures[f"view_{name}_drift_commands"] = runs(
+            [abs(f["drift"]["drift_commands"]) for f in figs])
+        details[name] = [{
+            "jitter_p99_ms": f["pooled_p99_ms"], "drift": f["drift"], "overruns": f["overruns"],
+            "cpu_pct": f["cpu_pct"], "view": f["view"], "view_clients": f["view_clients"],
+        } for f in figs]  # fmt: skip
+        if name != "none":
+            sent = [sum(f["view_clients"]["frames"]) for f in figs if f["view_clients"]]
+            figures[f"view_{name}_frames_received"] = runs(sent)
+            dropped = [f["view"]["frames_dropped"] for f in figs if f["view"]]
+            figures[f"view_{name}_frames_dropped"] = runs(dropped)
+            work = [(f["view"].get("push_work_ms") or {}).get("p99") for f in figs if f["view"]]
+            figures[f"view_{name}_push_work_p99_ms"] = runs(work)
+    for name in per:  # paired by round: each ratio from runs next to each other
+        if name == "none":
+            continue
+        ratios = [a["pooled_p99_ms"] / b["pooled_p99_ms"]
+                  for a, b in zip(per[name], per["none"], strict=True)
+                  if a["pooled_p99_ms"] and b["pooled_p99_ms"]]
+        figures[f"ratio_view_{name}_over_none_p99"] = runs(ratios)
+    return {"figures": figures, "details": details}
