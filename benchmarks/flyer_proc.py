@@ -51,6 +51,8 @@ class Probe:
         self.read_s = math.nan  # the tick took a fresh paddle sample
         self.sample_t_s = math.nan  # that sample's arrival
         self.lateness_s: list[float] = []
+        self.deadline_s: list[float] = []  # each measured tick's deadline (with lateness_s)
+        self.view_busy: list[tuple[float, float]] = []  # (start, end) of each view push
         self.work_s: list[float] = []  # tick start -> setpoint bytes written
         self.own_s: list[float] = []  # sample read by the tick -> setpoint bytes written
         self.age_s: list[float] = []  # sample arrival -> setpoint bytes written
@@ -69,6 +71,7 @@ class _Lateness(RollingStats):
         p = self.probe
         if p.on:
             p.lateness_s.append(value)
+            p.deadline_s.append(time.monotonic() - value)
         p.tick_start_s = time.monotonic()  # the next tick's work starts now
         p.read_s = math.nan
         return super().add(value)
@@ -141,7 +144,15 @@ async def _measure(args: argparse.Namespace) -> dict[str, Any]:
     if args.view_clients >= 0:  # the browser view on, with this many pages (benchmarks.view)
         from flyer.view.live import attach_live_view
 
-        attach_live_view(d, "127.0.0.1", 0)
+        view = attach_live_view(d, "127.0.0.1", 0)
+        real_push = view.push_once
+
+        def push_once(now_s: float) -> None:  # when the view held the loop
+            real_push(now_s)
+            if p.on:
+                p.view_busy.append((now_s, time.monotonic()))
+
+        view.push_once = push_once  # type: ignore[method-assign]
     stop = asyncio.Event()
     run = asyncio.create_task(d.run(stop))
     started_s = time.monotonic()
@@ -182,6 +193,7 @@ async def _measure(args: argparse.Namespace) -> dict[str, Any]:
     summary = await run
     return {
         "view": view, "view_clients": view_clients,
+        "view_overlap": _view_overlap(p),
         "rate_hz": cfg.vehicle.rate_hz,
         "start_to_measure_s": round(time.monotonic() - started_s, 3),
         "windows": windows,
@@ -189,6 +201,27 @@ async def _measure(args: argparse.Namespace) -> dict[str, Any]:
         "phase_at_end": str(d.phase),
         "summary": {k: summary.get(k) for k in SUMMARY_KEYS},
     }
+
+
+def _view_overlap(p: Probe) -> dict[str, Any] | None:
+    """Ticks that a view push could have delayed: the push held the loop at the tick's
+    deadline or between it and when the tick ran."""
+    if not p.view_busy:
+        return None
+    busy = sorted(p.view_busy)
+    starts = [b[0] for b in busy]
+    import bisect
+
+    late = hit = 0
+    for deadline, lateness in zip(p.deadline_s, p.lateness_s, strict=False):
+        if lateness > 0.5e-3:
+            late += 1
+        i = bisect.bisect_right(starts, deadline + max(lateness, 0.0)) - 1
+        if i >= 0 and busy[i][1] > deadline:  # the newest push before the tick ran ended late
+            hit += 1
+    work = [b - a for a, b in busy]
+    return {"ticks": len(p.lateness_s), "late_over_0_5ms": late, "delayed_by_push": hit,
+            "pushes": len(busy), "push_work_max_ms": round(max(work) * 1e3, 3)}
 
 
 async def _start_view_clients(d: BenchDaemon, args: argparse.Namespace) -> Any:

@@ -36,6 +36,7 @@ def _one(kind: str, clients: int, nice: int, windows: int, window_s: float, wait
     fig["pooled_p99_ms"] = pct(lateness, 99) * 1e3 if lateness else None
     fig["view"] = out.get("view")
     fig["view_clients"] = out.get("view_clients")
+    fig["view_overlap"] = out.get("view_overlap")
     return fig
 
 
@@ -60,6 +61,7 @@ def measure(rounds: int, windows: int, window_s: float, wait_steer: bool,
         details[name] = [{
             "jitter_p99_ms": f["pooled_p99_ms"], "drift": f["drift"], "overruns": f["overruns"],
             "cpu_pct": f["cpu_pct"], "view": f["view"], "view_clients": f["view_clients"],
+            "view_overlap": f["view_overlap"],
         } for f in figs]  # fmt: skip
         if name != "none":
             sent = [sum(f["view_clients"]["frames"]) for f in figs if f["view_clients"]]
@@ -68,6 +70,9 @@ def measure(rounds: int, windows: int, window_s: float, wait_steer: bool,
             figures[f"view_{name}_frames_dropped"] = runs(dropped)
             work = [(f["view"].get("push_work_ms") or {}).get("p99") for f in figs if f["view"]]
             figures[f"view_{name}_push_work_p99_ms"] = runs(work)
+            # flyer's own share: ticks the push could have delayed (it held the loop then)
+            hit = [f["view_overlap"]["delayed_by_push"] for f in figs if f["view_overlap"]]
+            figures[f"view_{name}_ticks_delayed_by_push"] = runs(hit)
     for name in per:  # paired by round: each ratio from runs next to each other
         if name == "none":
             continue
