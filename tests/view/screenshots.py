@@ -36,6 +36,16 @@ waypoints:
 """
 
 
+# True when a balloon of the scene is ahead of the pilot's camera (a picture with more
+# than ground in it): within 30 degrees of where it looks, 40 to 150 m away.
+BALLOON_AHEAD = """() => { const v = window.flyerView, s = v.scene, f = v.last;
+  if (!s || !f || !f.pos || !s.balloons) return true;
+  return s.balloons.some((b) => { const dn = b[0] - f.pos.n, de = b[1] - f.pos.e;
+    const d = Math.hypot(dn, de), brg = Math.atan2(de, dn) * 180 / Math.PI;
+    const off = ((brg - f.camera.heading + 540) % 360) - 180;
+    return d > 40 && d < 150 && Math.abs(off) < 30; }); }"""
+
+
 def shoot(url: str, pages: list[tuple[str, Path, float]]) -> None:
     with sync_playwright() as pw:
         browser = pw.chromium.launch(executable_path="/usr/bin/chromium", args=ARGS)
@@ -47,6 +57,8 @@ def shoot(url: str, pages: list[tuple[str, Path, float]]) -> None:
             page.goto(url + path)
             page.wait_for_function("window.flyerView && window.flyerView.frames > 5")
             time.sleep(wait_s)
+            if path == "pilot":
+                page.wait_for_function(BALLOON_AHEAD, timeout=60_000, polling=100)
             page.screenshot(path=str(out))
             print(f"{out}: {page.evaluate('window.flyerView.frames')} frames, errors {errors}")
         browser.close()

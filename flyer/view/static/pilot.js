@@ -37,8 +37,8 @@ scene.add(sun);
   const mat = new THREE.ShaderMaterial({
     side: THREE.BackSide, depthWrite: false, fog: false,
     uniforms: { top: { value: new THREE.Color(0x4a86d0) }, bottom: { value: new THREE.Color(0xd6e6f4) } },
-    vertexShader: "varying float h; void main(){ h = normalize(position).y; gl_Position = projectionMatrix*modelViewMatrix*vec4(position,1.0); }",
-    fragmentShader: "uniform vec3 top; uniform vec3 bottom; varying float h; void main(){ gl_FragColor = vec4(mix(bottom, top, pow(clamp(h, 0.0, 1.0), 0.55)), 1.0); }",
+    vertexShader: "varying vec3 p; void main(){ p = position; gl_Position = projectionMatrix*modelViewMatrix*vec4(position,1.0); }",
+    fragmentShader: "uniform vec3 top; uniform vec3 bottom; varying vec3 p; void main(){ float h = normalize(p).y; gl_FragColor = vec4(mix(bottom, top, pow(clamp(h, 0.0, 1.0), 0.5)), 1.0); }",
   });
   const dome = new THREE.Mesh(geo, mat);
   dome.renderOrder = -1;
@@ -111,7 +111,8 @@ function onScene(sc) {
   floorPlane.position.y = sc.floor_m;
   scene.add(floorPlane);
   fence = new THREE.Mesh(new THREE.CylinderGeometry(sc.fence.radius_m, sc.fence.radius_m, sc.fence.ceiling_m, 96, 1, true),
-    new THREE.MeshBasicMaterial({ color: 0xff3333, transparent: true, opacity: 0.12, side: THREE.DoubleSide, depthWrite: false, fog: false }));
+    new THREE.MeshBasicMaterial({ color: 0xff3333, transparent: true, opacity: 0.0, side: THREE.DoubleSide, depthWrite: false, fog: false }));
+  fence.visible = false;
   fence.position.y = sc.fence.ceiling_m / 2;
   scene.add(fence);
   for (const b of balloons) scene.remove(b);
@@ -150,6 +151,13 @@ function onFrame(f) {
     camera.rotation.x = (f.camera.pitch || 0) * DEG;
   }
   scene.userData.dome.position.copy(drone.position);
+  // The fence's wall shows as the drone nears it: clear inside, red across its margin.
+  const sc = flyerView.scene;
+  if (fence && sc && f.pos && f.pos.n !== null) {
+    const r = Math.hypot(f.pos.n, f.pos.e), R = sc.fence.radius_m, m = sc.fence.margin_m;
+    fence.material.opacity = 0.45 * Math.max(0, Math.min(1, (r - (R - 1.5 * m)) / m));
+    fence.visible = fence.material.opacity > 0.005;
+  }
   const c = f.course;
   if (c && clouds.length) {
     const next = Math.min(c.target, clouds.length - 1);
