@@ -1,5 +1,8 @@
-"""One headless chromium for the browser tests of this folder (Debian's package, driven by
-playwright through its executable path: playwright never downloads a browser here)."""
+"""One headless chromium for the browser test (Debian's package, driven by playwright
+through its executable path: playwright never downloads a browser here).
+
+Module scope, not session: playwright's synchronous API keeps its event loop running in
+the thread while it lives, and the asyncio tests that pytest runs after it need none."""
 
 from collections.abc import Iterator
 from typing import Any
@@ -8,7 +11,7 @@ import pytest
 from view_helpers import CHROMIUM_ARGS, need_chromium
 
 
-@pytest.fixture(scope="session")
+@pytest.fixture(scope="module")
 def browser() -> Iterator[Any]:
     path = need_chromium()
     sync_api = pytest.importorskip("playwright.sync_api")
