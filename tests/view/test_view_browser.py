@@ -67,7 +67,13 @@ def test_pages_load_connect_and_the_drone_moves_as_the_vehicle_flies(browser, ma
         # A page that talks: what it says is dropped, and reaches nothing.
         assert pilot.evaluate(READ_ONLY_PROBE) is True
         flight.until(lambda: d.view.counters.incoming_ignored >= 2, 5, "the page's messages")
-        commands_by_flyer = d.session.counters.commands_sent
+        # No setpoint lost with three pages open: every one flyer had sent by now has
+        # reached the vehicle half a second later (loopback), and no other (the page's
+        # "command" never became one).
+        sent = d.session.counters.commands_sent
+        time.sleep(0.5)
+        received = len(d.sim.setpoints)
+        sent_later = d.session.counters.commands_sent
     finally:
         context.close()
         summary = flight.stop()
@@ -75,9 +81,10 @@ def test_pages_load_connect_and_the_drone_moves_as_the_vehicle_flies(browser, ma
     assert errors == [], errors
     assert operator_phase == "steer"
     assert track_points > 20
-    # No setpoint lost with three pages open: the vehicle received every one flyer sent,
-    # and only those (the page's "command" never became one).
-    assert summary["sim_vehicle"]["setpoints"] == summary["commands_sent"] >= commands_by_flyer
+    assert sent <= received <= sent_later, (sent, received, sent_later)
+    assert sent > 100
+    # (at the end, up to the 3 stop setpoints race the simulated vehicle's own shutdown)
+    assert 0 <= summary["commands_sent"] - summary["sim_vehicle"]["setpoints"] <= 3
     view = d.view.stats()
     assert view["incoming_ignored"] >= 2 and view["frame_errors"] == 0
 
