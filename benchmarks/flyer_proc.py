@@ -51,6 +51,8 @@ class Probe:
         self.read_s = math.nan  # the tick took a fresh paddle sample
         self.sample_t_s = math.nan  # that sample's arrival
         self.lateness_s: list[float] = []
+        self.deadline_s: list[float] = []  # each measured tick's deadline (with lateness_s)
+        self.view_busy: list[tuple[float, float]] = []  # (start, end) of each view push
         self.work_s: list[float] = []  # tick start -> setpoint bytes written
         self.own_s: list[float] = []  # sample read by the tick -> setpoint bytes written
         self.age_s: list[float] = []  # sample arrival -> setpoint bytes written
@@ -69,6 +71,7 @@ class _Lateness(RollingStats):
         p = self.probe
         if p.on:
             p.lateness_s.append(value)
+            p.deadline_s.append(time.monotonic() - value)
         p.tick_start_s = time.monotonic()  # the next tick's work starts now
         p.read_s = math.nan
         return super().add(value)
@@ -138,6 +141,18 @@ async def _measure(args: argparse.Namespace) -> dict[str, Any]:
     freeze_startup_objects()  # as flyer run does
     d = BenchDaemon(cfg)
     p = _instrument(d)
+    if args.view_clients >= 0:  # the browser view on, with this many pages (benchmarks.view)
+        from flyer.view.live import attach_live_view
+
+        view = attach_live_view(d, "127.0.0.1", 0)
+        real_push = view.push_once
+
+        def push_once(now_s: float) -> None:  # when the view held the loop
+            real_push(now_s)
+            if p.on:
+                p.view_busy.append((now_s, time.monotonic()))
+
+        view.push_once = push_once  # type: ignore[method-assign]
     stop = asyncio.Event()
     run = asyncio.create_task(d.run(stop))
     started_s = time.monotonic()
@@ -149,6 +164,7 @@ async def _measure(args: argparse.Namespace) -> dict[str, Any]:
             return {"error": f"never reached {want[0]} (phase {d.phase})", "summary": summary}
         await asyncio.sleep(0.05)
     await asyncio.sleep(0.5)  # past the first steering ticks
+    clients = await _start_view_clients(d, args) if args.view_clients > 0 else None
     windows = []
     prof = None
     if args.profile:
@@ -168,9 +184,16 @@ async def _measure(args: argparse.Namespace) -> dict[str, Any]:
     if prof is not None:
         prof.disable()
         prof.dump_stats(args.profile)
+    view_clients = None
+    if clients is not None:  # not on the loop: a browser takes a second to close
+        view_clients = await asyncio.get_running_loop().run_in_executor(
+            None, _stop_view_clients, clients)
+    view = d.view.stats() if d.view is not None else None
     stop.set()
     summary = await run
     return {
+        "view": view, "view_clients": view_clients,
+        "view_overlap": _view_overlap(p),
         "rate_hz": cfg.vehicle.rate_hz,
         "start_to_measure_s": round(time.monotonic() - started_s, 3),
         "windows": windows,
@@ -178,6 +201,51 @@ async def _measure(args: argparse.Namespace) -> dict[str, Any]:
         "phase_at_end": str(d.phase),
         "summary": {k: summary.get(k) for k in SUMMARY_KEYS},
     }
+
+
+def _view_overlap(p: Probe) -> dict[str, Any] | None:
+    """Ticks that a view push could have delayed: the push held the loop at the tick's
+    deadline or between it and when the tick ran."""
+    if not p.view_busy:
+        return None
+    busy = sorted(p.view_busy)
+    starts = [b[0] for b in busy]
+    import bisect
+
+    late = hit = 0
+    for deadline, lateness in zip(p.deadline_s, p.lateness_s, strict=False):
+        if lateness > 0.5e-3:
+            late += 1
+        i = bisect.bisect_right(starts, deadline + max(lateness, 0.0)) - 1
+        if i >= 0 and busy[i][1] > deadline:  # the newest push before the tick ran ended late
+            hit += 1
+    work = [b - a for a, b in busy]
+    return {"ticks": len(p.lateness_s), "late_over_0_5ms": late, "delayed_by_push": hit,
+            "pushes": len(busy), "push_work_max_ms": round(max(work) * 1e3, 3)}
+
+
+async def _start_view_clients(d: BenchDaemon, args: argparse.Namespace) -> Any:
+    import subprocess
+
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "benchmarks.view_clients", "--port", str(d.view.bound_port),
+         "--n", str(args.view_clients), "--kind", args.view_kind,
+         "--nice", str(args.view_nice)],
+        stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True,
+    )  # fmt: skip
+    loop = asyncio.get_running_loop()
+    line = await loop.run_in_executor(None, proc.stdout.readline)  # type: ignore[union-attr]
+    if not line:
+        raise RuntimeError(f"view clients ({args.view_kind}) did not start")
+    await asyncio.sleep(1.0)  # past the pages' own start (a browser's first frames)
+    return proc
+
+
+def _stop_view_clients(proc: Any) -> Any:
+    proc.stdin.close()
+    line = proc.stdout.readline()
+    proc.wait(timeout=20)
+    return json.loads(line) if line else None
 
 
 def main() -> None:
@@ -188,6 +256,10 @@ def main() -> None:
     ap.add_argument("--start-timeout-s", type=float, default=30.0)
     ap.add_argument("--profile", default=None, help="cProfile the measured windows to FILE")
     ap.add_argument("--no-wait-steer", dest="wait_steer", action="store_false")
+    ap.add_argument("--view-clients", type=int, default=-1,
+                    help="serve the view (0: with no page) and open this many pages")
+    ap.add_argument("--view-kind", choices=("ws", "chromium"), default="ws")
+    ap.add_argument("--view-nice", type=int, default=0)
     args = ap.parse_args()
     from flyer import logs
 
