@@ -78,7 +78,8 @@ def summarise(out: dict[str, Any]) -> dict[str, Any]:
 
 def tick_run(rate_hz: float, windows: int, window_s: float, wait_steer: bool,
              setup: tuple[str, ...] = ()) -> dict[str, Any]:  # fmt: skip
-    return summarise(run_flyer(rate_hz, windows, window_s, wait_steer=wait_steer, setup=setup))
+    return summarise(run_flyer(rate_hz, windows, window_s, wait_steer=wait_steer,
+                               extra_args=list(setup)))
 
 
 def headroom(known: dict[float, dict[str, Any]], rates: list[float], windows: int,

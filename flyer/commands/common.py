@@ -31,8 +31,15 @@ def install_signals(stop: asyncio.Event) -> None:
         loop.add_signal_handler(sig, stop.set)
 
 
+def _leaves(exc: BaseException) -> list[BaseException]:
+    if isinstance(exc, BaseExceptionGroup):
+        return [leaf for e in exc.exceptions for leaf in _leaves(e)]
+    return [exc]
+
+
 def run_reporting_link_errors(
-    main: Callable[[], Coroutine[Any, Any, Any]], error: type[Exception], prog: str,
+    main: Callable[[], Coroutine[Any, Any, Any]],
+    error: type[Exception] | tuple[type[Exception], ...], prog: str,
     loop: str | None = None,
 ) -> Any:
     """main() on `loop` (flyer.link.runtime: uvloop where installed); a link that cannot
@@ -44,7 +51,7 @@ def run_reporting_link_errors(
     try:
         result = runtime.run(main, loop)
     except* error as group:
-        failed.extend(group.exceptions)
+        failed.extend(_leaves(group))  # a TaskGroup inside a TaskGroup nests its groups
     for exc in failed:
         print(f"{prog}: {exc}", file=sys.stderr)
     if failed:
