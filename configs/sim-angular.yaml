@@ -138,6 +138,7 @@ sim:                         # the simulated vehicle, used when vehicle.link is 
   home_lat_deg: 46.5191      # home position (deg): EPFL, Lausanne
   home_lon_deg: 6.5668
   home_alt_m: 400            # home altitude above sea level (m)
+  params: {}                 # ArduCopter parameters at power-up, e.g. {WPNAV_ACCEL: 800}; others stock
   radio:                     # an emulated SiK radio between flyer and the vehicle
     enabled: false
     baud: 57600              # serial rate at each end

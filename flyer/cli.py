@@ -48,6 +48,9 @@ def _parser() -> argparse.ArgumentParser:
                       help="where it listens or sends (default tcpin:127.0.0.1:5760, like SITL)")
     simv.add_argument("--config", type=Path, default=None, help="config whose sim: section to use")
     simv.add_argument("--duration", type=float, default=None, metavar="SECONDS")
+    simv.add_argument("--param", action="append", default=[], metavar="NAME=VALUE",
+                      help="an ArduCopter parameter's value at power-up (repeatable; "
+                           "over the config's sim.params)")
     simv.add_argument("--json-logs", action="store_true")
 
     import importlib
@@ -168,6 +171,16 @@ def cmd_sim_vehicle(args: argparse.Namespace) -> int:
     except ValueError as exc:
         print(f"--link: {exc}", file=sys.stderr)
         return EXIT_USAGE
+    from flyer.sim.params import parse_param_assignment
+
+    params: dict[str, float] = {}
+    for text in args.param:
+        try:
+            name, value = parse_param_assignment(text)
+        except ValueError as exc:
+            print(f"--param: {exc}", file=sys.stderr)
+            return EXIT_USAGE
+        params[name] = value
     logs.configure(cfg.logging.level, args.json_logs)
 
     async def main() -> None:
@@ -175,7 +188,7 @@ def cmd_sim_vehicle(args: argparse.Namespace) -> int:
         install_signals(stop)
         if args.duration:
             asyncio.get_running_loop().call_later(args.duration, stop.set)
-        await serve_sim_vehicle(cfg.sim, url, stop=stop)
+        await serve_sim_vehicle(cfg.sim, url, stop=stop, params=params)
 
     if run_reporting_link_errors(main, LinkError, "flyer sim-vehicle") is None:
         return EXIT_USAGE

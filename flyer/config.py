@@ -328,6 +328,22 @@ class SimConfig(_Model):
     home_lon_deg: float = Field(6.5668, ge=-180, le=180)
     home_alt_m: float = Field(400.0, ge=-500, le=9000)
     radio: RadioConfig = Field(default_factory=RadioConfig)
+    # The vehicle's parameters at power-up, by ArduCopter name (SITL's defaults file);
+    # unnamed ones keep ArduCopter's defaults (flyer/sim/params.py, docs/simulation.md).
+    params: dict[str, float] = Field(default_factory=dict)
+
+    @field_validator("params")
+    @classmethod
+    def _known_params(cls, value: dict[str, float]) -> dict[str, float]:
+        from flyer.sim.params import unknown_names  # pure table, no I/O
+
+        bad = unknown_names(value)
+        if bad:
+            raise PydanticCustomError(
+                "unknown_param", "unknown ArduCopter parameter(s) {names} (docs/simulation.md "
+                "lists those the simulated vehicle has)", {"names": ", ".join(bad)},
+            )
+        return value
 
 
 class Config(_Model):

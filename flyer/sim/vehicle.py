@@ -43,6 +43,7 @@ from flyer.config import SimConfig
 from flyer.link.mavlink import LinkStats, MavlinkEndpoint, MAVLinkMessage
 from flyer.link.url import LinkUrl
 from flyer.sim.dynamics import Guidance, QuadDynamics, QuadState
+from flyer.sim.params import ParamProtocol, ParamStore
 
 log = structlog.get_logger("flyer.sim")
 
@@ -293,16 +294,17 @@ class SimVehicle:
         system_id: int = 1,
         component_id: int = 1,
         physics_hz: float = 100.0,
-        auto_disarm_s: float = 10.0,
-        guid_timeout_s: float = 3.0,
+        params: Mapping[str, float] | None = None,
+        auto_disarm_s: float | None = None,
+        guid_timeout_s: float | None = None,
         spool_up_s: float = 0.25,
         max_horizontal_mps: float = 20.0,
         max_climb_mps: float = 6.0,
         max_descent_mps: float = 5.0,
-        rtl_alt_m: float = 15.0,
-        rtl_speed_mps: float = 10.0,
-        land_speed_mps: float = 0.5,
-        land_speed_high_mps: float = 1.5,
+        rtl_alt_m: float | None = None,
+        rtl_speed_mps: float | None = None,
+        land_speed_mps: float | None = None,
+        land_speed_high_mps: float | None = None,
         reboot_s: float = 3.0,
         telemetry_rates_hz: Mapping[int, float] | None = None,
         track_hz: float = 10.0,
@@ -317,12 +319,22 @@ class SimVehicle:
         self.component_id = component_id
         self.name = name
         self.physics_hz = physics_hz
-        self.auto_disarm_s = auto_disarm_s
-        self.guid_timeout_s = guid_timeout_s
-        self.rtl_alt_m = rtl_alt_m
-        self.rtl_speed_mps = rtl_speed_mps
-        self.land_speed_mps = land_speed_mps
-        self.land_speed_high_mps = land_speed_high_mps
+        # The parameters, held for the run (a reboot keeps them): ArduCopter's defaults,
+        # then the config's `sim.params` (SITL's defaults file), then `params`, then the
+        # keyword shortcuts below (each is a parameter in other units).
+        overrides: dict[str, float] = {**cfg.params, **(params or {})}
+        shortcuts = {
+            "GUID_TIMEOUT": guid_timeout_s,
+            "RTL_ALT": None if rtl_alt_m is None else rtl_alt_m * 100.0,
+            "RTL_SPEED": None if rtl_speed_mps is None else rtl_speed_mps * 100.0,
+            "LAND_SPEED": None if land_speed_mps is None else land_speed_mps * 100.0,
+            "LAND_SPEED_HIGH": None if land_speed_high_mps is None else land_speed_high_mps * 100.0,
+        }
+        overrides.update({k: v for k, v in shortcuts.items() if v is not None})
+        overrides.setdefault("MAV_SYSID", float(system_id))
+        self.params = ParamStore(overrides)
+        # DISARM_DELAY is whole seconds (AP_Int8); tests may ask for a shorter delay.
+        self._auto_disarm_override_s = auto_disarm_s
         self.reboot_s = reboot_s
         self._dt_s = 1.0 / physics_hz
         rates = DEFAULT_RATES_HZ if telemetry_rates_hz is None else telemetry_rates_hz
@@ -371,7 +383,7 @@ class SimVehicle:
         self._last_setpoint_s = -math.inf
         self._setpoint_timed_out = True
         self._rtl_phase: str | None = None
-        self._rtl_alt_m = rtl_alt_m
+        self._rtl_alt_m = self.rtl_alt_m
         self._interval_s: dict[int, float] = {}
         self._next_due_s: dict[int, float] = {}
         self._next_track_s = 0.0
@@ -380,7 +392,7 @@ class SimVehicle:
         self._armed_time_s = 0.0  # battery model
         self._pending: list[int] = []  # message ids to send after the current ACK
         self._reboot_requested = False
-        self._params: dict[str, float] = {}
+        self._param_protocol: ParamProtocol | None = None
         self._builders: dict[int, Callable[[float], MAVLinkMessage | None]] = {
             mavlink2.MAVLINK_MSG_ID_HEARTBEAT: self._heartbeat,
             mavlink2.MAVLINK_MSG_ID_SYS_STATUS: self._sys_status,
@@ -430,6 +442,36 @@ class SimVehicle:
             mavlink2.MAV_CMD_PREFLIGHT_REBOOT_SHUTDOWN: self._cmd_reboot,
         }
         self._boot(0.0)
+
+    # ============================================================ parameters
+    # Read live, as ArduPilot reads most parameters every loop: a PARAM_SET acts at once.
+    @property
+    def guid_timeout_s(self) -> float:
+        return self.params["GUID_TIMEOUT"]
+
+    @property
+    def auto_disarm_s(self) -> float:
+        if self._auto_disarm_override_s is not None:
+            return self._auto_disarm_override_s
+        return self.params["DISARM_DELAY"]
+
+    @property
+    def rtl_alt_m(self) -> float:
+        return self.params["RTL_ALT"] / 100.0
+
+    @property
+    def rtl_speed_mps(self) -> float:
+        speed = self.params["RTL_SPEED"]
+        return (speed if speed > 0 else self.params["WPNAV_SPEED"]) / 100.0
+
+    @property
+    def land_speed_mps(self) -> float:
+        return self.params["LAND_SPEED"] / 100.0
+
+    @property
+    def land_speed_high_mps(self) -> float:
+        speed = self.params["LAND_SPEED_HIGH"]
+        return (speed if speed > 0 else self.params["WPNAV_SPEED_DN"]) / 100.0
 
     # ================================================================ public
     @property
@@ -517,6 +559,7 @@ class SimVehicle:
             name=self.name,
         )
         self._ep = endpoint
+        self._param_protocol = ParamProtocol(self.params, endpoint.mav, self._send)
         try:
             await endpoint.open()
             start_s = time.monotonic()
@@ -645,18 +688,6 @@ class SimVehicle:
         self._interval_s = {k: (1.0 / v if v > 0 else 0.0) for k, v in rates.items()}
         self._next_due_s = dict.fromkeys(self._interval_s, now_s)
         self._next_track_s = now_s
-        self._params = {
-            "SYSID_THISMAV": float(self.system_id),
-            "FRAME_CLASS": 1.0,
-            "FRAME_TYPE": 1.0,
-            "GUID_TIMEOUT": self.guid_timeout_s,
-            "DISARM_DELAY": self.auto_disarm_s,
-            "RTL_ALT": self.rtl_alt_m * 100.0,
-            "LAND_SPEED": self.land_speed_mps * 100.0,
-            "WPNAV_SPEED_UP": self.cfg.takeoff_speed_mps * 100.0,
-            "WPNAV_SPEED": self.rtl_speed_mps * 100.0,
-            "ANGLE_MAX": math.degrees(self._dyn.max_lean_rad) * 100.0,
-        }
         if self._ep is not None:
             self._ep.mav.seq = 0
             self._statustext(mavlink2.MAV_SEVERITY_INFO, "ArduCopter V4.5.7 (flyer sim)")
@@ -1032,47 +1063,19 @@ class SimVehicle:
         self._send(self._ep.mav.timesync_encode(tc1_ns, int(msg.ts1)))
 
     def _on_param_request_list(self, msg: Any, t: float) -> None:
-        if self._for_me(msg):
-            for index in range(len(self._params)):
-                self._send_param(index)
+        if self._for_me(msg) and self._param_protocol is not None:
+            self._param_protocol.request_list()
 
     def _on_param_request_read(self, msg: Any, t: float) -> None:
-        if not self._for_me(msg):
-            return
-        names = list(self._params)
-        index = int(msg.param_index)
-        if index < 0:
-            name = str(msg.param_id)
-            index = names.index(name) if name in names else -1
-        if 0 <= index < len(names):
-            self._send_param(index)
+        if self._for_me(msg) and self._param_protocol is not None:
+            self._param_protocol.request_read(msg.param_id, int(msg.param_index))
 
     def _on_param_set(self, msg: Any, t: float) -> None:
-        if not self._for_me(msg):
-            return
-        name, value = str(msg.param_id), float(msg.param_value)
-        if name not in self._params or not math.isfinite(value):
-            self.rejected["param"] += 1
-            return
-        self._params[name] = value
-        if name == "GUID_TIMEOUT":
-            self.guid_timeout_s = value
-        elif name == "DISARM_DELAY":
-            self.auto_disarm_s = value
-        elif name == "RTL_ALT":
-            self.rtl_alt_m = value / 100.0
-        elif name == "LAND_SPEED":
-            self.land_speed_mps = value / 100.0
-        self._send_param(list(self._params).index(name))
-
-    def _send_param(self, index: int) -> None:
-        if self._ep is None:
-            return
-        name = list(self._params)[index]
-        self._send(self._ep.mav.param_value_encode(
-            name.encode(), self._params[name], mavlink2.MAV_PARAM_TYPE_REAL32,
-            len(self._params), index,
-        ))
+        if self._for_me(msg) and self._param_protocol is not None:
+            before = self._param_protocol.unknown_sets + self._param_protocol.bad_values
+            self._param_protocol.set(msg.param_id, float(msg.param_value))
+            if self._param_protocol.unknown_sets + self._param_protocol.bad_values > before:
+                self.rejected["param"] += 1
 
     def _on_mission_request_list(self, msg: Any, t: float) -> None:
         if self._for_me(msg) and self._ep is not None:

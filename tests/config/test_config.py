@@ -367,7 +367,7 @@ def schema_paths(model: type[BaseModel], prefix: str = "") -> list[str]:
 def _paths_in(data: dict[str, Any], prefix: str = "") -> set[str]:
     paths: set[str] = set()
     for key, value in data.items():
-        if isinstance(value, dict):
+        if isinstance(value, dict) and value:  # {}: a mapping field left empty (sim.params)
             paths |= _paths_in(value, f"{prefix}{key}.")
         else:
             paths.add(f"{prefix}{key}")
