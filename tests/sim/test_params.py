@@ -126,7 +126,7 @@ async def test_a_set_acts_at_once(sim):
 
 async def test_initial_values_from_the_config_and_options(sim):
     cfg = FAST.model_copy(update={"params": {"WPNAV_ACCEL": 800.0, "ANGLE_MAX": 4500.0}})
-    vehicle, gcs = await sim(cfg, params={"WPNAV_SPEED": 1300.0, "ANGLE_MAX": 4000.0})
+    _vehicle, gcs = await sim(cfg, params={"WPNAV_SPEED": 1300.0, "ANGLE_MAX": 4000.0})
     assert (await value_of(gcs, "WPNAV_ACCEL")).param_value == 800.0
     assert (await value_of(gcs, "WPNAV_SPEED")).param_value == 1300.0
     assert (await value_of(gcs, "ANGLE_MAX")).param_value == 4000.0  # options over config
@@ -135,7 +135,8 @@ async def test_initial_values_from_the_config_and_options(sim):
 def test_config_names_an_unknown_parameter_by_its_path():
     with pytest.raises(ConfigError) as err:
         config_from_data({"sim": {"params": {"WPNAV_SPED": 1300}}})
-    assert err.value.problems[0].startswith("sim.params: unknown ArduCopter parameter(s) WPNAV_SPED")
+    want = "sim.params: unknown ArduCopter parameter(s) WPNAV_SPED"
+    assert err.value.problems[0].startswith(want)
     assert config_from_data({"sim": {"params": {"WPNAV_SPEED": 1300}}}).sim.params == {
         "WPNAV_SPEED": 1300.0
     }
