@@ -28,6 +28,8 @@ import math
 from dataclasses import dataclass
 from enum import Enum
 
+from flyer.sim.guided import GuidedController, GuidedLimits, YawShaper
+
 GRAVITY_MPS2 = 9.80665
 _TWO_PI = 2.0 * math.pi
 
@@ -118,6 +120,7 @@ class QuadDynamics:
         max_lean_rad: float = math.radians(45.0),
         position_gain_per_s: float = 1.0,
         drag_per_s: float = 0.1,
+        guided: GuidedLimits | None = None,
     ) -> None:
         if velocity_lag_s <= 0 or max_accel_mps2 <= 0 or takeoff_speed_mps <= 0:
             raise ValueError("velocity_lag_s, max_accel_mps2 and takeoff_speed_mps must be > 0")
@@ -136,6 +139,15 @@ class QuadDynamics:
         self.position_gain_per_s = position_gain_per_s
         self.drag_per_s = drag_per_s
 
+        # With `guided`, the air uses ArduCopter's position controller (flyer/sim/guided.py)
+        # instead of the first-order lag: the simulated vehicle's mode. Without it, the
+        # plain lag model (the course's fast simulation).
+        self._guided: GuidedController | None = None
+        self._yaw = YawShaper()
+        if guided is not None:
+            self._guided = GuidedController(guided)
+            self.max_lean_rad = guided.lean_max_rad
+        self.pilot_yaw_rate_rps: float | None = None  # the RC yaw stick, replacing GUIDED's
         self.state = QuadState()
         self.armed = False
         self.guidance = Guidance.GROUND
@@ -152,6 +164,30 @@ class QuadDynamics:
         self._land_low_mps = 0.5
         self._land_low_alt_m = 10.0
         self._braking = False  # hold(): brake first, then capture the point where it stopped
+
+    @property
+    def limits(self) -> GuidedLimits | None:
+        return None if self._guided is None else self._guided.limits
+
+    def set_limits(self, limits: GuidedLimits) -> None:
+        """New parameter values, taken at once (ArduCopter reads them every loop)."""
+        if self._guided is None:
+            self._guided = GuidedController(limits)
+            self._reset_guided()
+        else:
+            self._guided.limits = limits
+        self.max_lean_rad = limits.lean_max_rad
+
+    @property
+    def lean_limited(self) -> bool:
+        """The last step's acceleration was cut to g·tan(lean max)."""
+        return self._guided is not None and self._guided.braking_limited
+
+    def _reset_guided(self) -> None:
+        s = self.state
+        if self._guided is not None:
+            self._guided.reset(s.north_m, s.east_m, s.down_m, s.vn_mps, s.ve_mps, s.vd_mps)
+        self._yaw.rate_rps = s.yaw_rate_rps
 
     # ------------------------------------------------------------- queries
     @property
@@ -186,6 +222,7 @@ class QuadDynamics:
 
     def arm(self) -> None:
         self.armed = True
+        self._reset_guided()
         if self.state.landed:
             self.guidance = Guidance.GROUND
         else:  # re-armed while falling: catch it
@@ -223,11 +260,13 @@ class QuadDynamics:
         if not _finite(vn_mps, ve_mps, vd_mps):
             vn_mps = ve_mps = vd_mps = 0.0
         speed = math.hypot(vn_mps, ve_mps)
-        if speed > self.max_horizontal_mps:
+        if self._guided is None and speed > self.max_horizontal_mps:
             scale = self.max_horizontal_mps / speed
             vn_mps, ve_mps = vn_mps * scale, ve_mps * scale
         self._vel_n, self._vel_e = vn_mps, ve_mps
-        self._vel_d = _clip(vd_mps, -self.max_climb_mps, self.max_descent_mps)
+        if self._guided is None:
+            vd_mps = _clip(vd_mps, -self.max_climb_mps, self.max_descent_mps)
+        self._vel_d = vd_mps
         self._set_yaw(yaw_rate_rps, yaw_rad)
         self._braking = False
         self.guidance = Guidance.VELOCITY
@@ -293,12 +332,16 @@ class QuadDynamics:
                 self._spool_s += dt_s
                 if self._spool_s >= self.spool_up_s:
                     s.landed = False  # lift-off
+                    self._reset_guided()
             if s.landed:
                 self._sit()
                 return
 
         g = GRAVITY_MPS2
-        if self.armed:
+        if self.armed and self._guided is not None:
+            an, ae, ad = self._guided_accel(dt_s)
+            self._step_yaw(dt_s)
+        elif self.armed:
             vt_n, vt_e, vt_d = self._velocity_target()
             lag = self.velocity_lag_s
             an = (vt_n - s.vn_mps) / lag
@@ -339,6 +382,21 @@ class QuadDynamics:
         if self.guidance is Guidance.TAKEOFF and s.down_m <= self._pos_d + 0.1:  # within 10 cm
             self.takeoffs_completed += 1
             self.guidance = Guidance.POSITION  # hold the takeoff point, as GUIDED does
+
+    def _guided_accel(self, dt_s: float) -> tuple[float, float, float]:
+        """ArduCopter's controller, then the airframe: the achieved acceleration follows the
+        commanded one with the attitude loop's time constant (ATC_INPUT_TC)."""
+        s = self.state
+        ctl = self._guided
+        assert ctl is not None
+        vt_n, vt_e, vt_d = self._velocity_target()
+        cn, ce, cd = ctl.step(dt_s, vt_n, vt_e, vt_d, s.north_m, s.east_m, s.down_m,
+                              s.vn_mps, s.ve_mps, s.vd_mps)
+        tc = max(ctl.limits.input_tc_s, 1e-3)
+        alpha = dt_s / (tc + dt_s)
+        alpha_d = dt_s / (0.05 + dt_s)
+        return (s.an_mps2 + (cn - s.an_mps2) * alpha, s.ae_mps2 + (ce - s.ae_mps2) * alpha,
+                s.ad_mps2 + (cd - s.ad_mps2) * alpha_d)
 
     def _sit(self) -> None:
         s = self.state
@@ -391,6 +449,12 @@ class QuadDynamics:
             target = _clip(self.yaw_gain_per_s * error, -limit, limit)
         else:
             target = self._yaw_rate_target
+        if self.pilot_yaw_rate_rps is not None:
+            target = self.pilot_yaw_rate_rps
+        if self._guided is not None:  # ATC_SLEW_YAW, ATC_ACCEL_Y_MAX, ATC_INPUT_TC
+            s.yaw_rate_rps = self._yaw.step(dt_s, target, self._guided.limits)
+            s.yaw_rad = wrap_pi(s.yaw_rad + s.yaw_rate_rps * dt_s)
+            return
         alpha = dt_s / (self.yaw_rate_lag_s + dt_s)
         s.yaw_rate_rps += (target - s.yaw_rate_rps) * alpha
         s.yaw_rad = wrap_pi(s.yaw_rad + s.yaw_rate_rps * dt_s)

@@ -43,6 +43,7 @@ from flyer.config import SimConfig
 from flyer.link.mavlink import LinkStats, MavlinkEndpoint, MAVLinkMessage
 from flyer.link.url import LinkUrl
 from flyer.sim.dynamics import Guidance, QuadDynamics, QuadState
+from flyer.sim.guided import GuidedLimits
 from flyer.sim.params import ParamProtocol, ParamStore
 
 log = structlog.get_logger("flyer.sim")
@@ -307,6 +308,7 @@ class SimVehicle:
         land_speed_high_mps: float | None = None,
         reboot_s: float = 3.0,
         telemetry_rates_hz: Mapping[int, float] | None = None,
+        cap_speed: bool = False,
         track_hz: float = 10.0,
         record_maxlen: int = 100_000,
         name: str = "sim-vehicle",
@@ -349,7 +351,9 @@ class SimVehicle:
             max_climb_mps=max_climb_mps,
             max_descent_mps=max_descent_mps,
             spool_up_s=spool_up_s,
+            guided=GuidedLimits.from_params(self.params, cap_speed=cap_speed),
         )
+        self._cap_speed = cap_speed
         self._home_lat_e7 = round(cfg.home_lat_deg * 1e7)
         self._home_lon_e7 = round(cfg.home_lon_deg * 1e7)
         self._lon_scale = max(math.cos(math.radians(cfg.home_lat_deg)), 1e-6)
@@ -473,6 +477,9 @@ class SimVehicle:
         speed = self.params["LAND_SPEED_HIGH"]
         return (speed if speed > 0 else self.params["WPNAV_SPEED_DN"]) / 100.0
 
+    def _on_param_changed(self, name: str, value: float) -> None:
+        self._dyn.set_limits(GuidedLimits.from_params(self.params, cap_speed=self._cap_speed))
+
     # ================================================================ public
     @property
     def local_port(self) -> int:
@@ -559,7 +566,9 @@ class SimVehicle:
             name=self.name,
         )
         self._ep = endpoint
-        self._param_protocol = ParamProtocol(self.params, endpoint.mav, self._send)
+        self._param_protocol = ParamProtocol(
+            self.params, endpoint.mav, self._send, on_set=self._on_param_changed
+        )
         try:
             await endpoint.open()
             start_s = time.monotonic()

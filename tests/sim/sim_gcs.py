@@ -19,7 +19,13 @@ FAST = SimConfig(
     takeoff_speed_mps=6.0,
     velocity_lag_s=0.15,
     max_accel_mps2=10.0,
+    # A nimble airframe, so the protocol tests stay short: the tests of ArduCopter's limits
+    # themselves use STOCK (no parameter set).
+    params={"WPNAV_ACCEL": 1000.0, "PSC_JERK_XY": 20.0, "ANGLE_MAX": 4500.0,
+            "WPNAV_SPEED_UP": 600.0, "WPNAV_SPEED_DN": 500.0, "WPNAV_ACCEL_Z": 500.0,
+            "PSC_JERK_Z": 20.0},
 )
+STOCK = FAST.model_copy(update={"params": {}})
 VELOCITY_YAW_RATE = 1479  # use vx vy vz and yaw rate (design section 3)
 YAW_ANGLE_ONLY = 7 | 448 | 2048  # velocity (zero) + yaw angle: ignore position, accel, yaw rate
 
@@ -98,6 +104,17 @@ class Gcs:
         self.ep.send(self.ep.mav.set_position_target_local_ned_encode(
             0, 1, 1, frame, mask, 0.0, 0.0, 0.0, vx, vy, vz, 0.0, 0.0, 0.0, yaw, yaw_rate
         ))
+
+    async def stream_until(self, pred, timeout_s: float = 5.0, what: str = "condition",
+                           rate_hz: float = 30.0, **setpoint) -> None:
+        """Send setpoints at `rate_hz` until `pred()` holds (the vehicle's own state)."""
+        loop = asyncio.get_running_loop()
+        end = loop.time() + timeout_s
+        while not pred():
+            if loop.time() > end:
+                raise AssertionError(f"{what} not reached within {timeout_s} s")
+            self.setpoint(**setpoint)
+            await asyncio.sleep(1.0 / rate_hz)
 
     async def stream(self, duration_s: float, rate_hz: float = 30.0, **setpoint) -> None:
         for _ in range(max(1, round(duration_s * rate_hz))):

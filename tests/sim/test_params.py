@@ -6,13 +6,13 @@ import math
 
 import pytest
 from pymavlink.dialects.v20 import ardupilotmega as mav
-from sim_gcs import FAST, Gcs
+from sim_gcs import FAST, STOCK, Gcs
 
 from flyer.cli import main as cli_main
 from flyer.config import ConfigError, config_from_data
 from flyer.sim.params import PARAM_DEFS, ParamStore, parse_param_assignment, stored_value
 
-STOCK = {
+STOCK_VALUES = {
     "WPNAV_SPEED": 1000.0, "WPNAV_ACCEL": 250.0, "WPNAV_SPEED_UP": 250.0,
     "WPNAV_SPEED_DN": 150.0, "ANGLE_MAX": 3000.0, "GUID_TIMEOUT": 3.0, "GUID_OPTIONS": 0.0,
     "ATC_SLEW_YAW": 6000.0, "ATC_ACCEL_Y_MAX": 27000.0, "PSC_JERK_XY": 5.0,
@@ -42,8 +42,8 @@ async def value_of(gcs: Gcs, name: str, timeout_s: float = 2.0):
 
 
 async def test_stock_defaults_are_arducopters(sim):
-    _vehicle, gcs = await sim()
-    for name, want in STOCK.items():
+    _vehicle, gcs = await sim(STOCK)
+    for name, want in STOCK_VALUES.items():
         got = await value_of(gcs, name)
         assert got.param_value == pytest.approx(want), name
         assert got.param_type == mav.MAV_PARAM_TYPE_REAL32  # ArduPilot: floats for all
@@ -104,7 +104,7 @@ async def test_set_is_echoed_with_the_stored_value_and_holds(sim):
 
 
 async def test_unknown_or_non_finite_sets_get_no_echo(sim):
-    vehicle, gcs = await sim()
+    vehicle, gcs = await sim(STOCK)
     mark = gcs.mark()
     param_set(gcs, "NO_SUCH_PARAM", 1.0)
     param_set(gcs, "WPNAV_SPEED", math.nan)

@@ -154,7 +154,10 @@ async def test_body_ned_velocity_is_rotated_by_yaw_only_and_ignored_outside_guid
             break
     start = vehicle.truth()
     assert start.yaw_rad == pytest.approx(math.pi / 2, abs=0.05)
-    await gcs.stream(0.6, vx=4.0, vz=-1.0)  # vz is earth frame, down positive: climb
+    # vz is earth frame, down positive: climb
+    await gcs.stream_until(lambda: vehicle.truth().east_m - start.east_m > 1.2
+                           and vehicle.truth().altitude_m - start.altitude_m > 0.4,
+                           vx=4.0, vz=-1.0)
     end = vehicle.truth()
     assert end.east_m - start.east_m > 1.0
     assert abs(end.north_m - start.north_m) < 0.3
@@ -174,8 +177,7 @@ async def test_body_ned_velocity_is_rotated_by_yaw_only_and_ignored_outside_guid
     assert vehicle.setpoints[-1].outcome == "not_guided" and not vehicle.setpoints[-1].obeyed
 
     assert vehicle.set_mode_by_pilot(CopterMode.GUIDED)  # the safety pilot hands back
-    await gcs.stream(0.4, vx=5.0)
-    assert horizontal_speed(vehicle) > 2.0
+    await gcs.stream_until(lambda: horizontal_speed(vehicle) > 2.0, vx=5.0)
 
 
 async def test_setpoint_during_spool_up_aborts_the_takeoff(sim):
@@ -197,15 +199,14 @@ async def test_setpoint_during_spool_up_aborts_the_takeoff(sim):
 async def test_timeout_bad_frame_or_non_finite_value_stop_it_and_the_ground_stops_descent(sim):
     vehicle, gcs = await sim(guid_timeout_s=0.5)
     await take_off(vehicle, gcs, 0.8)
-    await gcs.stream(0.4, vx=4.0)
+    await gcs.stream_until(lambda: horizontal_speed(vehicle) > 3.8, vx=4.0)
     await asyncio.sleep(0.25)  # silent, but within GUID_TIMEOUT: keeps going
     assert horizontal_speed(vehicle) > 3.0 and vehicle.setpoint_timeouts == 0
     await until(lambda: horizontal_speed(vehicle) < 0.3, 2.0, "stop after GUID_TIMEOUT")
     assert vehicle.setpoint_timeouts == 1
 
     for bad in ({"frame": mav.MAV_FRAME_LOCAL_ENU}, {"vx": math.nan}):
-        await gcs.stream(0.4, vx=4.0)
-        assert horizontal_speed(vehicle) > 2.0
+        await gcs.stream_until(lambda: horizontal_speed(vehicle) > 2.0, vx=4.0)
         gcs.setpoint(**{"vx": 4.0, **bad})
         await asyncio.sleep(0.2)
         gcs.setpoint(**{"vx": 4.0, **bad})  # a stream of bad ones keeps it stopped
