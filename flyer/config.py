@@ -320,13 +320,18 @@ class SimConfig(_Model):
     """The embedded simulated vehicle (used when vehicle.link is `sim`)."""
 
     ekf_ready_s: float = Field(1.0, ge=0, le=120)
-    takeoff_refuse_s: float = Field(1.0, ge=0, le=60)
+    # ArduCopter accepts NAV_TAKEOFF right after arming: 0. A longer refusal is a fault to try.
+    takeoff_refuse_s: float = Field(0.0, ge=0, le=60)
     velocity_lag_s: float = Field(0.35, gt=0, le=5)
     max_accel_mps2: float = Field(5.0, gt=0, le=50)
     takeoff_speed_mps: float = Field(2.5, gt=0, le=10)
     home_lat_deg: float = Field(46.5191, ge=-90, le=90)
     home_lon_deg: float = Field(6.5668, ge=-180, le=180)
     home_alt_m: float = Field(400.0, ge=-500, le=9000)
+    # How far it was carried between its first GPS fix (the EKF origin, LOCAL_POSITION_NED's
+    # zero) and where it stands at start (home, set at arming): they differ on a real field.
+    carried_north_m: float = Field(35.0, ge=-10_000, le=10_000)
+    carried_east_m: float = Field(-20.0, ge=-10_000, le=10_000)
     radio: RadioConfig = Field(default_factory=RadioConfig)
     # The vehicle's parameters at power-up, by ArduCopter name (SITL's defaults file);
     # unnamed ones keep ArduCopter's defaults (flyer/sim/params.py, docs/simulation.md).

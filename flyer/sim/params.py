@@ -91,6 +91,7 @@ def _defs() -> tuple[ParamDef, ...]:
         ParamDef("ATC_ANG_YAW_P", 4.5, "float", atc_multi),
         ParamDef("MOT_SPOOL_TIME", 0.5, "float", "libraries/AP_Motors/AP_MotorsMulticopter.cpp"),
         ParamDef("FENCE_ENABLE", 0, "int8", "libraries/AC_Fence/AC_Fence.cpp"),
+        ParamDef("MNT1_TYPE", 0, "int8", "libraries/AP_Mount/AP_Mount_Params.cpp"),  # 0: none
     ]
     # SRn_ stream rates (Hz): Copter's defaults are 0 on every port
     # (ArduCopter/GCS_Mavlink.cpp default_rates, libraries/GCS_MAVLink/GCS_MAVLink_Parameters.cpp).
@@ -110,8 +111,8 @@ STREAMS: Mapping[str, int] = {
     "EXTRA1": mavlink2.MAV_DATA_STREAM_EXTRA1,
     "EXTRA2": mavlink2.MAV_DATA_STREAM_EXTRA2,
     "EXTRA3": mavlink2.MAV_DATA_STREAM_EXTRA3,
-    "PARAMS": 10,  # ArduPilot's STREAM_PARAMS: no MAV_DATA_STREAM id
-    "ADSB": 11,  # STREAM_ADSB
+    "PARAMS": -1,  # ArduPilot's STREAM_PARAMS and STREAM_ADSB: no MAV_DATA_STREAM id
+    "ADSB": -2,
 }
 
 PARAM_DEFS: tuple[ParamDef, ...] = _defs()

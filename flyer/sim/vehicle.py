@@ -43,8 +43,10 @@ from flyer.config import SimConfig
 from flyer.link.mavlink import LinkStats, MavlinkEndpoint, MAVLinkMessage
 from flyer.link.url import LinkUrl
 from flyer.sim.dynamics import Guidance, QuadDynamics, QuadState
+from flyer.sim.failsafe import GcsFailsafe
 from flyer.sim.guided import GuidedLimits
 from flyer.sim.params import ParamProtocol, ParamStore
+from flyer.sim.streams import TelemetryStreams
 
 log = structlog.get_logger("flyer.sim")
 
@@ -121,6 +123,9 @@ class CopterMode(IntEnum):
     LAND = 9
     POSHOLD = 16
     BRAKE = 17
+    AVOID_ADSB = 19
+    GUIDED_NOGPS = 20
+    FOLLOW = 23
 
 
 ARMABLE_MODES = frozenset(
@@ -129,10 +134,18 @@ ARMABLE_MODES = frozenset(
         CopterMode.ACRO,
         CopterMode.ALT_HOLD,
         CopterMode.GUIDED,
+        CopterMode.GUIDED_NOGPS,
         CopterMode.LOITER,
         CopterMode.POSHOLD,
     }
 )
+# Modes in which ArduCopter takes SET_POSITION_TARGET_* (Mode::in_guided_mode(): GUIDED and
+# the modes built on it, ArduCopter/mode.h); AUTO too while it runs a NAV_GUIDED_ENABLE item.
+GUIDED_LIKE_MODES = frozenset(
+    {CopterMode.GUIDED, CopterMode.GUIDED_NOGPS, CopterMode.AVOID_ADSB, CopterMode.FOLLOW}
+)
+# Modes only the autopilot itself enters (AP_Avoidance, AP_Follow with a target).
+_AUTOPILOT_ONLY_MODES = frozenset({CopterMode.AVOID_ADSB, CopterMode.FOLLOW})
 # Modes that set MAV_MODE_FLAG_GUIDED_ENABLED and need a position estimate once armed.
 _NAV_MODES = frozenset(
     {
@@ -142,36 +155,22 @@ _NAV_MODES = frozenset(
         CopterMode.RTL,
         CopterMode.POSHOLD,
         CopterMode.BRAKE,
+        CopterMode.AVOID_ADSB,
+        CopterMode.FOLLOW,
     }
 )
 
-# Telemetry the vehicle streams before anyone asks (Hz), by MAVLink message id.
-DEFAULT_RATES_HZ: Mapping[int, float] = {
-    mavlink2.MAVLINK_MSG_ID_HEARTBEAT: 1.0,
-    mavlink2.MAVLINK_MSG_ID_ATTITUDE: 4.0,
-    mavlink2.MAVLINK_MSG_ID_LOCAL_POSITION_NED: 4.0,
-    mavlink2.MAVLINK_MSG_ID_GLOBAL_POSITION_INT: 4.0,
-    mavlink2.MAVLINK_MSG_ID_VFR_HUD: 4.0,
-    mavlink2.MAVLINK_MSG_ID_SYS_STATUS: 1.0,
-    mavlink2.MAVLINK_MSG_ID_EKF_STATUS_REPORT: 1.0,
-    mavlink2.MAVLINK_MSG_ID_EXTENDED_SYS_STATE: 2.0,
-}
-
-# REQUEST_DATA_STREAM groups, as ArduPilot files these messages.
-DATA_STREAM_GROUPS: Mapping[int, tuple[int, ...]] = {
-    mavlink2.MAV_DATA_STREAM_EXTENDED_STATUS: (
-        mavlink2.MAVLINK_MSG_ID_SYS_STATUS,
-        mavlink2.MAVLINK_MSG_ID_GPS_RAW_INT,
-        mavlink2.MAVLINK_MSG_ID_EXTENDED_SYS_STATE,
-    ),
-    mavlink2.MAV_DATA_STREAM_POSITION: (
-        mavlink2.MAVLINK_MSG_ID_GLOBAL_POSITION_INT,
-        mavlink2.MAVLINK_MSG_ID_LOCAL_POSITION_NED,
-    ),
-    mavlink2.MAV_DATA_STREAM_EXTRA1: (mavlink2.MAVLINK_MSG_ID_ATTITUDE,),
-    mavlink2.MAV_DATA_STREAM_EXTRA2: (mavlink2.MAVLINK_MSG_ID_VFR_HUD,),
-    mavlink2.MAV_DATA_STREAM_EXTRA3: (mavlink2.MAVLINK_MSG_ID_EKF_STATUS_REPORT,),
-}
+# ArduCopter/config.h ARMING_DELAY_SEC: armed motors wait this long before they spin up;
+# then MOT_SPOOL_TIME, then the takeoff's throttle ramp (ArduCopter/takeoff.cpp) until the
+# thrust lifts it: 3.3 s on the ground after arming in ArduPilot's SITL.
+ARMING_DELAY_S = 2.0
+TAKEOFF_RAMP_S = 0.8
+# ArduCopter/land_detector.cpp LAND_DETECTOR_TRIGGER_SEC: on the ground this long = landed.
+LAND_DETECTOR_TRIGGER_S = 1.0
+# libraries/AP_Arming/AP_Arming.cpp PREARM_DISPLAY_PERIOD: failing pre-arm checks are said
+# this often while disarmed.
+PREARM_DISPLAY_PERIOD_S = 30.0
+GUID_OPTION_IGNORE_PILOT_YAW = 4  # ModeGuided::Option::IgnorePilotYaw (1 << 2)
 
 
 # ------------------------------------------------------------------ records
@@ -298,7 +297,7 @@ class SimVehicle:
         params: Mapping[str, float] | None = None,
         auto_disarm_s: float | None = None,
         guid_timeout_s: float | None = None,
-        spool_up_s: float = 0.25,
+        spool_up_s: float | None = None,
         max_horizontal_mps: float = 20.0,
         max_climb_mps: float = 6.0,
         max_descent_mps: float = 5.0,
@@ -339,8 +338,10 @@ class SimVehicle:
         self._auto_disarm_override_s = auto_disarm_s
         self.reboot_s = reboot_s
         self._dt_s = 1.0 / physics_hz
-        rates = DEFAULT_RATES_HZ if telemetry_rates_hz is None else telemetry_rates_hz
-        self._default_rates_hz = dict(rates)
+        self.streams = TelemetryStreams(self.params, port=0, overrides_hz=telemetry_rates_hz)
+        self.failsafe = GcsFailsafe(self.params)
+        # None: ArduCopter's timing (ARMING_DELAY_S, MOT_SPOOL_TIME, TAKEOFF_RAMP_S)
+        self._spool_up_override_s = spool_up_s
         self._track_period_s = 1.0 / track_hz if track_hz > 0 else math.inf
 
         self._dyn = QuadDynamics(
@@ -350,13 +351,22 @@ class SimVehicle:
             max_horizontal_mps=max_horizontal_mps,
             max_climb_mps=max_climb_mps,
             max_descent_mps=max_descent_mps,
-            spool_up_s=spool_up_s,
+            spool_up_s=TAKEOFF_RAMP_S if spool_up_s is None else spool_up_s,
             guided=GuidedLimits.from_params(self.params, cap_speed=cap_speed),
         )
         self._cap_speed = cap_speed
-        self._home_lat_e7 = round(cfg.home_lat_deg * 1e7)
-        self._home_lon_e7 = round(cfg.home_lon_deg * 1e7)
+        # The truth frame is NED about where the vehicle stands at start (the config's home).
+        # The EKF origin is where it got its first GPS fix, before it was carried there:
+        # LOCAL_POSITION_NED is about the origin, GLOBAL_POSITION_INT.relative_alt and
+        # HOME_POSITION about home (set at arming), as in ArduPilot (AP_AHRS).
+        self._start_lat_e7 = round(cfg.home_lat_deg * 1e7)
+        self._start_lon_e7 = round(cfg.home_lon_deg * 1e7)
         self._lon_scale = max(math.cos(math.radians(cfg.home_lat_deg)), 1e-6)
+        self._origin_n_m = -cfg.carried_north_m  # the origin, in the truth frame
+        self._origin_e_m = -cfg.carried_east_m
+        self._home_n_m = self._home_e_m = 0.0  # home, in the truth frame
+        self.pilot_yaw_stick = 0.0  # the safety pilot's RC yaw stick, -1..1 (a test hook)
+        self.mount_commands_refused = 0
 
         # --- public records (bounded) and counters
         self.ready = asyncio.Event()
@@ -388,13 +398,16 @@ class SimVehicle:
         self._setpoint_timed_out = True
         self._rtl_phase: str | None = None
         self._rtl_alt_m = self.rtl_alt_m
-        self._interval_s: dict[int, float] = {}
-        self._next_due_s: dict[int, float] = {}
+        self._auto_nav_guided = False  # AUTO running a NAV_GUIDED_ENABLE item
+        self._touchdown_s: float | None = None  # when it touched the ground, until landed
+        self._last_prearm_display_s = -math.inf
+        self._home_set = False
         self._next_track_s = 0.0
         self._paused_until_s = -math.inf
         self._reboot_until_s: float | None = None
         self._armed_time_s = 0.0  # battery model
         self._pending: list[int] = []  # message ids to send after the current ACK
+        self._pending_active = False  # inside a command's handler: send after its ACK
         self._reboot_requested = False
         self._param_protocol: ParamProtocol | None = None
         self._builders: dict[int, Callable[[float], MAVLinkMessage | None]] = {
@@ -408,6 +421,7 @@ class SimVehicle:
             mavlink2.MAVLINK_MSG_ID_EKF_STATUS_REPORT: self._ekf_status_report,
             mavlink2.MAVLINK_MSG_ID_EXTENDED_SYS_STATE: self._extended_sys_state,
             mavlink2.MAVLINK_MSG_ID_HOME_POSITION: self._home_position,
+            mavlink2.MAVLINK_MSG_ID_GPS_GLOBAL_ORIGIN: self._gps_global_origin,
             mavlink2.MAVLINK_MSG_ID_AUTOPILOT_VERSION: self._autopilot_version,
         }
         self._handlers: dict[str, Callable[[Any, float], None]] = {
@@ -418,7 +432,6 @@ class SimVehicle:
             "TIMESYNC": self._on_timesync,
             "REQUEST_DATA_STREAM": self._on_request_data_stream,
             "GIMBAL_MANAGER_SET_PITCHYAW": self._on_gimbal_manager_set_pitchyaw,
-            "MOUNT_CONTROL": self._on_mount_control,
             "PARAM_REQUEST_LIST": self._on_param_request_list,
             "PARAM_REQUEST_READ": self._on_param_request_read,
             "PARAM_SET": self._on_param_set,
@@ -437,12 +450,13 @@ class SimVehicle:
             mavlink2.MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES: lambda p, t: self._queue(
                 mavlink2.MAVLINK_MSG_ID_AUTOPILOT_VERSION
             ),
-            mavlink2.MAV_CMD_GET_HOME_POSITION: lambda p, t: self._queue(
-                mavlink2.MAVLINK_MSG_ID_HOME_POSITION
+            mavlink2.MAV_CMD_GET_HOME_POSITION: lambda p, t: self._cmd_request_message(
+                (float(mavlink2.MAVLINK_MSG_ID_HOME_POSITION),), t
             ),
             mavlink2.MAV_CMD_CONDITION_YAW: self._cmd_condition_yaw,
             mavlink2.MAV_CMD_DO_MOUNT_CONTROL: self._cmd_do_mount_control,
             mavlink2.MAV_CMD_DO_GIMBAL_MANAGER_PITCHYAW: self._cmd_gimbal_manager_pitchyaw,
+            mavlink2.MAV_CMD_DO_GIMBAL_MANAGER_CONFIGURE: self._cmd_gimbal_manager_configure,
             mavlink2.MAV_CMD_PREFLIGHT_REBOOT_SHUTDOWN: self._cmd_reboot,
         }
         self._boot(0.0)
@@ -542,6 +556,20 @@ class SimVehicle:
         """The safety pilot flips the RC mode switch. Returns whether the mode changed."""
         return self._set_mode(custom_mode, self._clock(), reason="RC")
 
+    def enter_mode_by_autopilot(self, custom_mode: int, reason: str = "AUTOPILOT") -> bool:
+        """The autopilot switches by itself: AVOID_ADSB (AP_Avoidance), FOLLOW (a target
+        acquired), ... Returns whether the mode changed."""
+        return self._set_mode(custom_mode, self._clock(), reason=reason)
+
+    def start_mission_nav_guided(self) -> bool:
+        """AUTO reaches a NAV_GUIDED_ENABLE item: it takes setpoints as GUIDED does
+        (ModeAuto::nav_guided_start). Returns whether it is in AUTO now."""
+        if not self._set_mode(CopterMode.AUTO, self._clock(), reason="MISSION"):
+            return False
+        self._auto_nav_guided = True
+        self._dyn.hold()
+        return True
+
     def pause_telemetry(self, duration_s: float) -> None:
         """Send nothing at all for `duration_s` (downlink blackout); keep obeying."""
         self._paused_until_s = self._clock() + max(0.0, duration_s)
@@ -617,10 +645,15 @@ class SimVehicle:
         if not self._ekf_announced and self.ekf_ready(now_s):
             self._ekf_announced = True
             self._statustext(mavlink2.MAV_SEVERITY_INFO, "EKF3 IMU0 is using GPS")
+            # the first fix sets the EKF origin, and home (updated while disarmed)
+            self._set_home(now_s)
+        self._prearm_display(now_s)
+        self._gcs_failsafe(now_s)
+        self._pilot_yaw()
 
         # GUID_TIMEOUT: velocity control with no fresh setpoint stops
         if (
-            self.mode is CopterMode.GUIDED
+            self.takes_setpoints
             and dyn.guidance is Guidance.VELOCITY
             and not self._setpoint_timed_out
             and now_s - self._last_setpoint_s > self.guid_timeout_s
@@ -636,13 +669,22 @@ class SimVehicle:
         dyn.step(self._dt_s)
         if dyn.armed:
             self._armed_time_s += self._dt_s
+        # the land detector: on the ground for LAND_DETECTOR_TRIGGER_S before it says landed
+        if dyn.landed and not was_landed:
+            self._touchdown_s = now_s
+        elif not dyn.landed:
+            self._touchdown_s = None
+        elif (self._touchdown_s is not None
+              and now_s - self._touchdown_s >= LAND_DETECTOR_TRIGGER_S):
+            self._touchdown_s = None
+        land_complete = self.land_complete
 
-        # landing in LAND / RTL disarms at touchdown, as ArduCopter does
-        if dyn.armed and dyn.landed and self.mode in (CopterMode.LAND, CopterMode.RTL):
+        # landing in LAND / RTL disarms once the land detector says landed, as ArduCopter does
+        if dyn.armed and land_complete and self.mode in (CopterMode.LAND, CopterMode.RTL):
             self._disarm(now_s, "Disarming motors")
-        # DISARM_DELAY: armed, on the ground and not taking off
-        if dyn.armed and dyn.landed and not dyn.taking_off:
-            if self._landed_since_s is None or not was_landed:
+        # DISARM_DELAY: armed, landed and not taking off
+        if dyn.armed and land_complete and not dyn.taking_off:
+            if self._landed_since_s is None:
                 self._landed_since_s = now_s
             elif self.auto_disarm_s > 0 and now_s - self._landed_since_s >= self.auto_disarm_s:
                 self.auto_disarms += 1
@@ -663,22 +705,79 @@ class SimVehicle:
         s = dyn.state
         if self._rtl_phase == "climb" and s.altitude_m >= self._rtl_alt_m - 0.3:
             self._rtl_phase = "return"
-            dyn.set_position(0.0, 0.0, -self._rtl_alt_m, speed_mps=self.rtl_speed_mps)
+            dyn.set_position(self._home_n_m, self._home_e_m, -self._rtl_alt_m,
+                             speed_mps=self.rtl_speed_mps)
         elif (
             self._rtl_phase == "return"
-            and math.hypot(s.north_m, s.east_m) < 1.0
+            and math.hypot(s.north_m - self._home_n_m, s.east_m - self._home_e_m) < 1.0
             and s.groundspeed_mps < 0.5
         ):
             self._rtl_phase = "land"
             self._land()
 
     def _stream(self, now_s: float) -> None:
-        for msg_id, interval in self._interval_s.items():
-            if interval <= 0 or now_s < self._next_due_s.get(msg_id, 0.0):
-                continue
-            due = self._next_due_s.get(msg_id, now_s) + interval
-            self._next_due_s[msg_id] = due if due > now_s else now_s + interval
+        for msg_id in self.streams.due(now_s):
             self._send_id(msg_id, now_s)
+
+    def _set_home(self, now_s: float) -> None:
+        """Home to where it stands now; HOME_POSITION and GPS_GLOBAL_ORIGIN go out
+        (AP_AHRS::set_home: `GCS_SEND_MESSAGE(MSG_HOME); GCS_SEND_MESSAGE(MSG_ORIGIN)`)."""
+        s = self._dyn.state
+        self._home_n_m, self._home_e_m = s.north_m, s.east_m
+        self._home_set = True
+        self._send_id(mavlink2.MAVLINK_MSG_ID_HOME_POSITION, now_s)
+        self._send_id(mavlink2.MAVLINK_MSG_ID_GPS_GLOBAL_ORIGIN, now_s)
+
+    def _prearm_display(self, now_s: float) -> None:
+        """AP_Arming::update(): failing pre-arm checks said every PREARM_DISPLAY_PERIOD_S."""
+        if self.armed or now_s - self._last_prearm_display_s < PREARM_DISPLAY_PERIOD_S:
+            return
+        reasons = self._prearm_failures(now_s)
+        if reasons:
+            self._last_prearm_display_s = now_s
+            for reason in reasons:
+                self._statustext(mavlink2.MAV_SEVERITY_CRITICAL, f"PreArm: {reason}")
+
+    def _gcs_failsafe(self, now_s: float) -> None:
+        event = self.failsafe.update(now_s)
+        if event == "off":
+            self._statustext(mavlink2.MAV_SEVERITY_CRITICAL, "GCS Failsafe Cleared")
+            return
+        if event != "on":
+            return
+        self._statustext(mavlink2.MAV_SEVERITY_CRITICAL, "GCS Failsafe")
+        dyn = self._dyn
+        if not dyn.armed:
+            return
+        if self.land_complete:  # should_disarm_on_failsafe(): landed, so disarm
+            self._disarm(now_s, "Disarming motors")
+            return
+        action = self.failsafe.action()
+        mode = {"RTL": CopterMode.RTL, "LAND": CopterMode.LAND, "BRAKE": CopterMode.BRAKE}
+        if action is not None and not self._set_mode(mode[action], now_s, reason="GCS_FAILSAFE"):
+            self._set_mode(CopterMode.LAND, now_s, reason="GCS_FAILSAFE")
+
+    def _pilot_yaw(self) -> None:
+        """The safety pilot's yaw stick replaces GUIDED's yaw rate (Mode::AutoYaw::get_heading
+        -> PILOT_RATE) unless GUID_OPTIONS has IgnorePilotYaw (ModeGuided::use_pilot_yaw)."""
+        stick = self.pilot_yaw_stick
+        ignore = int(self.params["GUID_OPTIONS"]) & GUID_OPTION_IGNORE_PILOT_YAW
+        if not self.takes_setpoints or ignore:
+            self._dyn.pilot_yaw_rate_rps = None
+        elif stick != 0.0:
+            self._dyn.pilot_yaw_rate_rps = math.radians(stick * self.params["PILOT_Y_RATE"])
+
+    @property
+    def takes_setpoints(self) -> bool:
+        """In a mode that obeys SET_POSITION_TARGET_* (Mode::in_guided_mode())."""
+        return self.mode in GUIDED_LIKE_MODES or (
+            self.mode is CopterMode.AUTO and self._auto_nav_guided
+        )
+
+    @property
+    def land_complete(self) -> bool:
+        """What the land detector says: on the ground for LAND_DETECTOR_TRIGGER_S."""
+        return self._dyn.landed and self._touchdown_s is None
 
     # ================================================================ boot
     def _boot(self, now_s: float) -> None:
@@ -693,13 +792,16 @@ class SimVehicle:
         self._setpoint_timed_out = True
         self._rtl_phase = None
         self._rtl_alt_m = self.rtl_alt_m
-        rates = self._default_rates_hz
-        self._interval_s = {k: (1.0 / v if v > 0 else 0.0) for k, v in rates.items()}
-        self._next_due_s = dict.fromkeys(self._interval_s, now_s)
+        self.streams.reset(now_s)
+        self.failsafe.reset()
+        self._auto_nav_guided = False
+        self._touchdown_s = None
+        self._last_prearm_display_s = -math.inf
+        self._home_set = False
         self._next_track_s = now_s
         if self._ep is not None:
             self._ep.mav.seq = 0
-            self._statustext(mavlink2.MAV_SEVERITY_INFO, "ArduCopter V4.5.7 (flyer sim)")
+            self._statustext(mavlink2.MAV_SEVERITY_INFO, "ArduCopter V4.7.0-dev (flyer sim)")
             self._statustext(mavlink2.MAV_SEVERITY_INFO, "Frame: QUAD/X")
 
     # ============================================================ receiving
@@ -717,6 +819,8 @@ class SimVehicle:
                 # 1 Hz boundary, as if the GCS had connected on one.
                 self._gcs_heard = True
                 self._send_id(mavlink2.MAVLINK_MSG_ID_HEARTBEAT, t_rx_s)
+            if kind == "HEARTBEAT":
+                self.failsafe.heartbeat(msg.get_srcSystem(), t_rx_s)
             handler = self._handlers.get(kind)
             if handler is not None:
                 handler(msg, t_rx_s)
@@ -755,7 +859,11 @@ class SimVehicle:
     ) -> None:
         handler = self._commands.get(command)
         self._pending.clear()
-        result = handler(params, t) if handler is not None else mavlink2.MAV_RESULT_UNSUPPORTED
+        self._pending_active = True
+        try:
+            result = handler(params, t) if handler is not None else mavlink2.MAV_RESULT_UNSUPPORTED
+        finally:
+            self._pending_active = False
         self._ack(command, result, msg)
         self.commands.append(
             CommandRecord(t, via, command, tuple(params), result,
@@ -776,29 +884,41 @@ class SimVehicle:
             command, result, 0, 0, msg.get_srcSystem(), msg.get_srcComponent()
         ))
 
+    def _after_ack(self, msg_id: int, t: float) -> None:
+        if self._pending_active:
+            self._pending.append(msg_id)
+        else:
+            self._send_id(msg_id, t)
+
     def _queue(self, msg_id: int) -> int:
         self._pending.append(msg_id)
         return mavlink2.MAV_RESULT_ACCEPTED
 
-    def _prearm_failure(self, t: float) -> str | None:
+    def _prearm_failures(self, t: float) -> list[str]:
+        """What AP_Arming_Copter's checks would say now (the subset this vehicle models)."""
+        reasons = []
         since_boot = t - self._boot_s
-        if since_boot >= self.cfg.ekf_ready_s:
-            return None
         if since_boot < 0.5 * self.cfg.ekf_ready_s:
-            return "EKF attitude is bad"
-        return "Need Position Estimate"
+            reasons.append("EKF attitude is bad")
+        elif since_boot < self.cfg.ekf_ready_s:
+            reasons.append("Need Position Estimate")
+        if self.failsafe.active:
+            reasons.append("GCS failsafe on")
+        return reasons
 
     def _cmd_arm_disarm(self, p: tuple[float, ...], t: float) -> int:
         if p[0] == 1.0:
             if self.armed:
                 return mavlink2.MAV_RESULT_ACCEPTED
             if p[1] != FORCE_ARM_MAGIC:
-                reason = self._prearm_failure(t)
-                if reason is not None:
-                    self._statustext(mavlink2.MAV_SEVERITY_CRITICAL, f"PreArm: {reason}")
-                    return mavlink2.MAV_RESULT_FAILED
+                # a commanded arm runs the checks with "Arm: " (AP_Arming::arm ->
+                # check_failed while running the arming checks)
+                reasons = self._prearm_failures(t)
                 if self.mode not in ARMABLE_MODES:
-                    self._statustext(mavlink2.MAV_SEVERITY_CRITICAL, "Arm: Mode not armable")
+                    reasons.append("Mode not armable")
+                if reasons:
+                    for reason in reasons:
+                        self._statustext(mavlink2.MAV_SEVERITY_CRITICAL, f"Arm: {reason}")
                     return mavlink2.MAV_RESULT_FAILED
             self._arm(t)
             return mavlink2.MAV_RESULT_ACCEPTED
@@ -816,6 +936,11 @@ class SimVehicle:
         self._armed_at_s = t
         self._landed_since_s = t
         self._statustext(mavlink2.MAV_SEVERITY_INFO, "Arming motors")
+        if self._dyn.landed:  # AP_Arming_Copter::arm: home to the current location
+            self._after_ack(mavlink2.MAVLINK_MSG_ID_HOME_POSITION, t)
+            s = self._dyn.state
+            self._home_n_m, self._home_e_m = s.north_m, s.east_m
+            self._home_set = True
 
     def _disarm(self, t: float, text: str) -> None:
         self._dyn.disarm()
@@ -831,6 +956,13 @@ class SimVehicle:
         if self._armed_at_s is None or t - self._armed_at_s < self.cfg.takeoff_refuse_s:
             return mavlink2.MAV_RESULT_FAILED  # silently, as the real one does
         altitude_m = p[6]
+        spool_s = self._spool_up_override_s
+        if spool_s is None:
+            # the motors wait ARMING_DELAY_S after arming, spool up for MOT_SPOOL_TIME, then
+            # the takeoff ramps the throttle (TAKEOFF_RAMP_S) until it lifts
+            ready_at = self._armed_at_s + ARMING_DELAY_S + self.params["MOT_SPOOL_TIME"]
+            spool_s = max(TAKEOFF_RAMP_S, ready_at + TAKEOFF_RAMP_S - t)
+        dyn.spool_up_s = spool_s
         if not dyn.takeoff(altitude_m):
             return mavlink2.MAV_RESULT_FAILED
         self._statustext(mavlink2.MAV_SEVERITY_INFO, f"Takeoff to {altitude_m:.1f} m")
@@ -855,8 +987,8 @@ class SimVehicle:
             result = self._mode_result(int(msg.custom_mode), t)
         else:
             result = mavlink2.MAV_RESULT_DENIED
-        # ArduPilot acks the SET_MODE message with its message id as the "command"
-        self._ack(mavlink2.MAVLINK_MSG_ID_SET_MODE, result, msg)
+        # No COMMAND_ACK for the SET_MODE message (ArduCopter 4.7-dev, as the issue checked
+        # against SITL): the heartbeat is the answer.
         params = (float(msg.base_mode), float(msg.custom_mode), 0.0, 0.0, 0.0, 0.0, 0.0)
         self.commands.append(CommandRecord(t, "SET_MODE", mavlink2.MAVLINK_MSG_ID_SET_MODE,
                                            params, result, msg.get_srcSystem(),
@@ -874,7 +1006,11 @@ class SimVehicle:
             self._statustext(mavlink2.MAV_SEVERITY_WARNING,
                              f"Mode change to {new.name} failed: requires position")
             return False
-        if dyn.armed and new is CopterMode.AUTO:  # no mission in this vehicle
+        if new in _AUTOPILOT_ONLY_MODES and reason in ("GCS", "RC"):
+            self._statustext(mavlink2.MAV_SEVERITY_WARNING,
+                             f"Mode change to {new.name} failed: init failed")
+            return False
+        if dyn.armed and new is CopterMode.AUTO and reason != "MISSION":  # no mission here
             self._statustext(mavlink2.MAV_SEVERITY_WARNING,
                              "Mode change to AUTO failed: init failed")
             return False
@@ -887,7 +1023,10 @@ class SimVehicle:
         else:
             dyn.hold()  # GUIDED starts by holding position; the others hover, sticks centred
         self._setpoint_timed_out = True
+        self._auto_nav_guided = False
         self._statustext(mavlink2.MAV_SEVERITY_INFO, f"Mode {new.name} ({reason})")
+        # a mode change is announced with a heartbeat at once (after a command's ACK)
+        self._after_ack(mavlink2.MAVLINK_MSG_ID_HEARTBEAT, t)
         return True
 
     def _land(self) -> None:
@@ -910,24 +1049,22 @@ class SimVehicle:
         if msg_id not in self._builders:
             self._statustext(mavlink2.MAV_SEVERITY_INFO, f"No ap_message for mavlink id ({msg_id})")
             return mavlink2.MAV_RESULT_DENIED
-        if interval_us == 0:  # back to the default rate
-            rate = self._default_rates_hz.get(msg_id, 0.0)
-            interval_s = 1.0 / rate if rate > 0 else 0.0
+        interval_s: float | None
+        if interval_us == 0:  # back to the default: its stream group's SRn_ rate
+            interval_s = None
         elif interval_us == -1:
             interval_s = 0.0
         elif interval_us < -1:
             return mavlink2.MAV_RESULT_DENIED
         else:
             interval_s = min(max(interval_us, 1000), 60_000_000) * 1e-6
-        self._set_interval(msg_id, interval_s, t)
+        self.streams.set_interval(msg_id, interval_s, t)
         return mavlink2.MAV_RESULT_ACCEPTED
-
-    def _set_interval(self, msg_id: int, interval_s: float, t: float) -> None:
-        self._interval_s[msg_id] = interval_s
-        self._next_due_s[msg_id] = t
 
     def _cmd_request_message(self, p: tuple[float, ...], t: float) -> int:
         if not _finite(p[0]) or int(p[0]) not in self._builders:
+            return mavlink2.MAV_RESULT_FAILED
+        if self._builders[int(p[0])](t) is None:  # home not set, no origin yet
             return mavlink2.MAV_RESULT_FAILED
         return self._queue(int(p[0]))
 
@@ -937,17 +1074,11 @@ class SimVehicle:
         if msg.start_stop not in (0, 1):
             return
         rate_hz = float(msg.req_message_rate) if msg.start_stop == 1 else 0.0  # 0: stop
-        stream = int(msg.req_stream_id)
-        if stream == mavlink2.MAV_DATA_STREAM_ALL:
-            ids = [i for group in DATA_STREAM_GROUPS.values() for i in group]
-        else:
-            ids = list(DATA_STREAM_GROUPS.get(stream, ()))
-        for msg_id in ids:
-            self._set_interval(msg_id, 1.0 / rate_hz if rate_hz > 0 else 0.0, t)
+        self.streams.request_data_stream(int(msg.req_stream_id), rate_hz, t)
 
     def _cmd_condition_yaw(self, p: tuple[float, ...], t: float) -> int:
         dyn = self._dyn
-        if self.mode is not CopterMode.GUIDED or dyn.landed or not _finite(p[0], p[2], p[3]):
+        if not self.takes_setpoints or dyn.landed or not _finite(p[0], p[2], p[3]):
             return mavlink2.MAV_RESULT_FAILED
         angle = math.radians(p[0])
         if p[3] != 0.0:  # relative, param3 = direction (-1 ccw, 1 cw)
@@ -965,7 +1096,22 @@ class SimVehicle:
         return mavlink2.MAV_RESULT_ACCEPTED
 
     # ------------------------------------------------------------- gimbal
+    # libraries/AP_Mount/AP_Mount.cpp: every gimbal command goes to the primary backend; with
+    # no mount configured (MNT1_TYPE 0) there is none and the command fails. The MOUNT_CONTROL
+    # message is not handled at all in ArduCopter 4.6+ (only DO_MOUNT_CONTROL and the
+    # gimbal manager): it is counted in `received` and nothing else happens.
+    def _has_mount(self) -> bool:
+        if int(self.params["MNT1_TYPE"]) != 0:
+            return True
+        self.mount_commands_refused += 1
+        return False
+
+    def _cmd_gimbal_manager_configure(self, p: tuple[float, ...], t: float) -> int:
+        return mavlink2.MAV_RESULT_ACCEPTED if self._has_mount() else mavlink2.MAV_RESULT_FAILED
+
     def _cmd_do_mount_control(self, p: tuple[float, ...], t: float) -> int:
+        if not self._has_mount():
+            return mavlink2.MAV_RESULT_FAILED
         mode = _clamp_int(p[6], -1, 255)
         self.gimbal.append(GimbalRecord(
             t, "DO_MOUNT_CONTROL", math.radians(p[0]), math.radians(p[1]), math.radians(p[2]),
@@ -974,6 +1120,8 @@ class SimVehicle:
         return mavlink2.MAV_RESULT_ACCEPTED
 
     def _cmd_gimbal_manager_pitchyaw(self, p: tuple[float, ...], t: float) -> int:
+        if not self._has_mount():
+            return mavlink2.MAV_RESULT_FAILED
         self.gimbal.append(GimbalRecord(
             t, "DO_GIMBAL_MANAGER_PITCHYAW", math.radians(p[0]), math.nan, math.radians(p[1]),
             math.radians(p[2]), math.radians(p[3]), _clamp_int(p[4], 0, 2**32 - 1), -1,
@@ -981,20 +1129,11 @@ class SimVehicle:
         return mavlink2.MAV_RESULT_ACCEPTED
 
     def _on_gimbal_manager_set_pitchyaw(self, msg: Any, t: float) -> None:
-        if not self._for_me(msg):
+        if not self._for_me(msg) or not self._has_mount():
             return
         self.gimbal.append(GimbalRecord(
             t, "GIMBAL_MANAGER_SET_PITCHYAW", float(msg.pitch), math.nan, float(msg.yaw),
             float(msg.pitch_rate), float(msg.yaw_rate), int(msg.flags), -1,
-        ))
-
-    def _on_mount_control(self, msg: Any, t: float) -> None:
-        if not self._for_me(msg):
-            return
-        self.gimbal.append(GimbalRecord(
-            t, "MOUNT_CONTROL", math.radians(msg.input_a / 100.0),
-            math.radians(msg.input_b / 100.0), math.radians(msg.input_c / 100.0),
-            math.nan, math.nan, 0, -1,
         ))
 
     # ------------------------------------------------------------ setpoints
@@ -1011,8 +1150,8 @@ class SimVehicle:
     def _apply_setpoint(self, msg: Any, frame: int, mask: int, t: float) -> str:
         if not self._for_me(msg):
             return "wrong_target"
-        if self.mode is not CopterMode.GUIDED:
-            return "not_guided"  # ArduPilot ignores setpoints outside GUIDED
+        if not self.takes_setpoints:
+            return "not_guided"  # ArduPilot ignores setpoints outside GUIDED and its kin
         dyn = self._dyn
         spooling, climbing = dyn.spooling_up, dyn.taking_off and not dyn.landed
         if frame not in ACCEPTED_FRAMES:
@@ -1036,6 +1175,7 @@ class SimVehicle:
             if body:  # yaw only: vz stays earth frame, down positive
                 vx, vy = vx * cos_yaw - vy * sin_yaw, vx * sin_yaw + vy * cos_yaw
             aborted = dyn.set_velocity(vx, vy, vz, yaw_rate_rps=yaw_rate, yaw_rad=yaw)
+            dyn.pilot_yaw_rate_rps = None  # set_yaw_state: back to RATE until the stick moves
             self._last_setpoint_s = t
             self._setpoint_timed_out = False
         elif not mask & _POS_IGNORE:
@@ -1046,6 +1186,8 @@ class SimVehicle:
                 x, y = x * cos_yaw - y * sin_yaw, x * sin_yaw + y * cos_yaw
             if frame in _RELATIVE_POSITION_FRAMES:
                 x, y, z = x + s.north_m, y + s.east_m, z + s.down_m
+            else:  # MAV_FRAME_LOCAL_NED: about the EKF origin
+                x, y = x + self._origin_n_m, y + self._origin_e_m
             aborted = dyn.set_position(x, y, z, yaw_rad=yaw)
         else:
             return self._guided_stop("bad_type_mask", spooling)
@@ -1128,10 +1270,14 @@ class SimVehicle:
     def _boot_ms(self, now_s: float) -> int:
         return int((now_s - self._boot_s) * 1000.0) & 0xFFFFFFFF
 
-    def _lat_lon_e7(self) -> tuple[int, int]:
+    def _lat_lon_e7(self, north_m: float | None = None, east_m: float | None = None
+                    ) -> tuple[int, int]:
+        """A point of the truth frame (default: where the vehicle is) as lat/lon * 1e7."""
         s = self._dyn.state
-        lat = self._home_lat_e7 + s.north_m / _LATLON_TO_M
-        lon = self._home_lon_e7 + s.east_m / (_LATLON_TO_M * self._lon_scale)
+        n = s.north_m if north_m is None else north_m
+        e = s.east_m if east_m is None else east_m
+        lat = self._start_lat_e7 + n / _LATLON_TO_M
+        lon = self._start_lon_e7 + e / (_LATLON_TO_M * self._lon_scale)
         return _clamp_int(lat, -900_000_000, 900_000_000), _clamp_int(
             lon, -1_800_000_000, 1_800_000_000
         )
@@ -1195,8 +1341,10 @@ class SimVehicle:
             return None  # no EKF origin yet: ArduPilot does not send it
         assert self._ep is not None
         s = self._dyn.state
+        # about the EKF origin (AP_AHRS::get_relative_position_NED_origin), not home
         return self._ep.mav.local_position_ned_encode(
-            self._boot_ms(now_s), s.north_m, s.east_m, s.down_m, s.vn_mps, s.ve_mps, s.vd_mps
+            self._boot_ms(now_s), s.north_m - self._origin_n_m, s.east_m - self._origin_e_m,
+            s.down_m, s.vn_mps, s.ve_mps, s.vd_mps,
         )
 
     def _global_position_int(self, now_s: float) -> MAVLinkMessage | None:
@@ -1238,8 +1386,10 @@ class SimVehicle:
     def _extended_sys_state(self, now_s: float) -> MAVLinkMessage | None:
         assert self._ep is not None
         dyn = self._dyn
-        if dyn.landed:
+        if self.land_complete:  # the land detector's verdict, not the contact
             landed = mavlink2.MAV_LANDED_STATE_ON_GROUND
+        elif dyn.landed:
+            landed = mavlink2.MAV_LANDED_STATE_LANDING
         elif dyn.taking_off:
             landed = mavlink2.MAV_LANDED_STATE_TAKEOFF
         elif dyn.landing:
@@ -1249,11 +1399,24 @@ class SimVehicle:
         return self._ep.mav.extended_sys_state_encode(mavlink2.MAV_VTOL_STATE_UNDEFINED, landed)
 
     def _home_position(self, now_s: float) -> MAVLinkMessage | None:
+        if not self._home_set:
+            return None
         assert self._ep is not None
+        lat, lon = self._lat_lon_e7(self._home_n_m, self._home_e_m)
+        # x, y, z: home relative to the EKF origin (GCS_MAVLINK::send_home_position)
         return self._ep.mav.home_position_encode(
-            self._home_lat_e7, self._home_lon_e7, round(self.cfg.home_alt_m * 1000.0),
-            0.0, 0.0, 0.0, [1.0, 0.0, 0.0, 0.0], 0.0, 0.0, 0.0,
-            int((now_s - self._boot_s) * 1e6),
+            lat, lon, round(self.cfg.home_alt_m * 1000.0),
+            self._home_n_m - self._origin_n_m, self._home_e_m - self._origin_e_m, 0.0,
+            [1.0, 0.0, 0.0, 0.0], 0.0, 0.0, 0.0, int((now_s - self._boot_s) * 1e6),
+        )
+
+    def _gps_global_origin(self, now_s: float) -> MAVLinkMessage | None:
+        if not self.ekf_ready(now_s):
+            return None
+        assert self._ep is not None
+        lat, lon = self._lat_lon_e7(self._origin_n_m, self._origin_e_m)
+        return self._ep.mav.gps_global_origin_encode(
+            lat, lon, round(self.cfg.home_alt_m * 1000.0), int((now_s - self._boot_s) * 1e6)
         )
 
     def _autopilot_version(self, now_s: float) -> MAVLinkMessage | None:
@@ -1305,8 +1468,8 @@ async def serve_sim_vehicle(
 __all__ = [
     "ACCEPTED_FRAMES",
     "ARMABLE_MODES",
-    "DEFAULT_RATES_HZ",
     "EKF_HEALTHY_FLAGS",
+    "GUIDED_LIKE_MODES",
     "CommandRecord",
     "CopterMode",
     "GimbalRecord",

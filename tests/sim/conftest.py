@@ -17,6 +17,8 @@ async def sim():
     running: list = []
 
     async def start(cfg: SimConfig = FAST, listen: str = "udpin", **options):
+        if cfg is FAST:  # quick takeoffs; STOCK keeps ArduCopter's 3.3 s on the ground
+            options.setdefault("spool_up_s", 0.25)
         vehicle = SimVehicle(cfg, parse_link_url(f"{listen}:127.0.0.1:0"), **options)
         task = asyncio.create_task(vehicle.run())
         port = await asyncio.wait_for(vehicle.started(), 2.0)

@@ -96,7 +96,8 @@ class Gcs:
         ack = await self.command(mav.MAV_CMD_REQUEST_MESSAGE, msg_id)
         assert ack.result == mav.MAV_RESULT_ACCEPTED
         name = mav.mavlink_map[msg_id].msgname
-        return await self.wait_for(name, after=len(self.inbox) - 1)
+        after = next(i for i in range(len(self.inbox) - 1, -1, -1) if self.inbox[i] is ack)
+        return await self.wait_for(name, after=after)
 
     def setpoint(self, vx: float = 0.0, vy: float = 0.0, vz: float = 0.0,
                  yaw_rate: float = 0.0, *, frame: int = mav.MAV_FRAME_BODY_NED,

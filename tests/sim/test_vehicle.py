@@ -88,7 +88,9 @@ async def test_arm_refused_until_estimator_ready_with_a_statustext_each_time(sim
         assert ack.result == mav.MAV_RESULT_FAILED
     await asyncio.sleep(0.05)
     texts = [m.text for m in gcs.since(mark, "STATUSTEXT")]
-    assert len([t for t in texts if t.startswith("PreArm:")]) == 2, texts
+    # a commanded arm says why with "Arm: " each time (AP_Arming::arm)
+    assert len([t for t in texts if t.startswith("Arm: ")]) == 2, texts
+    assert not [t for t in texts if t.startswith("PreArm:")], texts
     assert not vehicle.armed
 
     await asyncio.sleep(0.8)
@@ -134,7 +136,7 @@ async def test_takeoff_refused_silently_after_arming_then_accepted_and_climbs(si
     assert ack.result == mav.MAV_RESULT_ACCEPTED
     await until(lambda: not vehicle.taking_off, 4.0, "takeoff complete")
     assert vehicle.truth().altitude_m == pytest.approx(1.5, abs=0.2)
-    pos = await gcs.wait_for("GLOBAL_POSITION_INT", after=gcs.mark())
+    pos = await gcs.request(mav.MAVLINK_MSG_ID_GLOBAL_POSITION_INT)  # nothing streams unasked
     assert pos.relative_alt == pytest.approx(1500, abs=200)
     states = {m.landed_state for m in gcs.since(mark, "EXTENDED_SYS_STATE")}
     assert {mav.MAV_LANDED_STATE_ON_GROUND, mav.MAV_LANDED_STATE_TAKEOFF} <= states
@@ -291,9 +293,11 @@ async def test_set_mode_message_and_unknown_modes(sim):
     vehicle, gcs = await sim()
     mark = gcs.mark()
     gcs.ep.send(gcs.ep.mav.set_mode_encode(1, mav.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED, 4))
-    ack = await gcs.wait_for("COMMAND_ACK", after=mark)
-    assert ack.command == mav.MAVLINK_MSG_ID_SET_MODE  # ArduPilot acks it with the msg id
-    assert ack.result == mav.MAV_RESULT_ACCEPTED and vehicle.mode is CopterMode.GUIDED
+    # no COMMAND_ACK for the message: the heartbeat that follows at once is the answer
+    hb = await gcs.wait_for("HEARTBEAT", lambda m: m.custom_mode == 4, after=mark,
+                            timeout_s=0.5)
+    assert hb.custom_mode == 4 and vehicle.mode is CopterMode.GUIDED
+    assert gcs.since(mark, "COMMAND_ACK") == []
     ack = await gcs.command(mav.MAV_CMD_DO_SET_MODE, mav.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED, 99)
     assert ack.result == mav.MAV_RESULT_FAILED
     ack = await gcs.command(mav.MAV_CMD_DO_SET_MODE, 0, 5)  # no custom-mode flag
@@ -305,7 +309,7 @@ async def test_set_mode_message_and_unknown_modes(sim):
 
 
 async def test_gimbal_commands_are_recorded(sim):
-    vehicle, gcs = await sim()
+    vehicle, gcs = await sim(params={"MNT1_TYPE": 1.0})  # a mount configured
     gcs.ep.send(gcs.ep.mav.gimbal_manager_set_pitchyaw_encode(1, 1, 0, 0, -0.3, 0.2,
                                                               math.nan, math.nan))
     ack = await gcs.command(mav.MAV_CMD_DO_MOUNT_CONTROL, -20, 0, 10, 0, 0, 0,
