@@ -377,6 +377,9 @@ class SimVehicle:
         self.track: deque[TruthSample] = deque(maxlen=record_maxlen)
         self.received: Counter[str] = Counter()  # every decoded message, by type
         self.rejected: Counter[str] = Counter()  # decoded but unusable, by reason
+        self.touchdowns: deque[float] = deque(maxlen=record_maxlen)  # ground contact times
+        self.liftoffs: deque[float] = deque(maxlen=record_maxlen)
+        self.arm_times: deque[float] = deque(maxlen=record_maxlen)
         self.takeoff_aborted_by_setpoint = 0
         self.takeoff_interrupted_in_air = 0
         self.setpoint_timeouts = 0
@@ -672,7 +675,10 @@ class SimVehicle:
         # the land detector: on the ground for LAND_DETECTOR_TRIGGER_S before it says landed
         if dyn.landed and not was_landed:
             self._touchdown_s = now_s
+            self.touchdowns.append(now_s)
         elif not dyn.landed:
+            if was_landed:
+                self.liftoffs.append(now_s)
             self._touchdown_s = None
         elif (self._touchdown_s is not None
               and now_s - self._touchdown_s >= LAND_DETECTOR_TRIGGER_S):
@@ -934,6 +940,7 @@ class SimVehicle:
     def _arm(self, t: float) -> None:
         self._dyn.arm()
         self._armed_at_s = t
+        self.arm_times.append(t)
         self._landed_since_s = t
         self._statustext(mavlink2.MAV_SEVERITY_INFO, "Arming motors")
         if self._dyn.landed:  # AP_Arming_Copter::arm: home to the current location

@@ -6,16 +6,17 @@ Shared by the tests in tests/sim: `Gcs` records everything it receives; the `sim
 
 import asyncio
 import contextlib
+import math
 
 from pymavlink.dialects.v20 import ardupilotmega as mav
 
 from flyer.config import SimConfig
 from flyer.link.mavlink import MavlinkEndpoint
 from flyer.link.url import parse_link_url
+from flyer.sim.vehicle import CopterMode, SimVehicle
 
 FAST = SimConfig(
     ekf_ready_s=0.2,
-    takeoff_refuse_s=0.2,
     takeoff_speed_mps=6.0,
     velocity_lag_s=0.15,
     max_accel_mps2=10.0,
@@ -121,3 +122,31 @@ class Gcs:
         for _ in range(max(1, round(duration_s * rate_hz))):
             self.setpoint(**setpoint)
             await asyncio.sleep(1.0 / rate_hz)
+
+
+async def arm_when_ready(gcs: Gcs, timeout_s: float = 3.0) -> None:
+    """Retry arming until the estimator lets it, as the daemon does."""
+    loop = asyncio.get_running_loop()
+    end = loop.time() + timeout_s
+    while (await gcs.command(mav.MAV_CMD_COMPONENT_ARM_DISARM, 1)).result != 0:
+        assert loop.time() < end, "never armed"
+        await asyncio.sleep(0.05)
+
+
+async def take_off(vehicle: SimVehicle, gcs: Gcs, altitude_m: float = 2.0) -> None:
+    ack = await gcs.command(mav.MAV_CMD_DO_SET_MODE, mav.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED,
+                            CopterMode.GUIDED)
+    assert ack.result == mav.MAV_RESULT_ACCEPTED
+    await arm_when_ready(gcs)
+    loop = asyncio.get_running_loop()
+    end = loop.time() + 3.0
+    while (await gcs.command(mav.MAV_CMD_NAV_TAKEOFF, 0, 0, 0, 0, 0, 0, altitude_m)).result:
+        assert loop.time() < end, "takeoff never accepted"
+        await asyncio.sleep(0.05)
+    await until(lambda: not vehicle.taking_off and vehicle.truth().altitude_m > altitude_m - 0.3,
+                4.0, "takeoff altitude")
+
+
+def horizontal_speed(vehicle: SimVehicle) -> float:
+    t = vehicle.truth()
+    return math.hypot(t.vn_mps, t.ve_mps)

@@ -17,41 +17,21 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from pymavlink.dialects.v20 import ardupilotmega as mav
-from sim_gcs import FAST, VELOCITY_YAW_RATE, YAW_ANGLE_ONLY, Gcs, until
+from sim_gcs import (
+    FAST,
+    VELOCITY_YAW_RATE,
+    YAW_ANGLE_ONLY,
+    arm_when_ready,
+    horizontal_speed,
+    take_off,
+    until,
+)
 
 from flyer.config import SimConfig
 from flyer.link.mavlink import LinkError
 from flyer.link.url import parse_link_url
 from flyer.sim.dynamics import Guidance, QuadDynamics
 from flyer.sim.vehicle import CopterMode, SimVehicle, serve_sim_vehicle
-
-
-async def arm_when_ready(gcs: Gcs, timeout_s: float = 3.0) -> None:
-    """Retry arming until the estimator lets it, as the daemon does."""
-    loop = asyncio.get_running_loop()
-    end = loop.time() + timeout_s
-    while (await gcs.command(mav.MAV_CMD_COMPONENT_ARM_DISARM, 1)).result != 0:
-        assert loop.time() < end, "never armed"
-        await asyncio.sleep(0.05)
-
-
-async def take_off(vehicle: SimVehicle, gcs: Gcs, altitude_m: float = 2.0) -> None:
-    ack = await gcs.command(mav.MAV_CMD_DO_SET_MODE, mav.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED,
-                            CopterMode.GUIDED)
-    assert ack.result == mav.MAV_RESULT_ACCEPTED
-    await arm_when_ready(gcs)
-    loop = asyncio.get_running_loop()
-    end = loop.time() + 3.0
-    while (await gcs.command(mav.MAV_CMD_NAV_TAKEOFF, 0, 0, 0, 0, 0, 0, altitude_m)).result:
-        assert loop.time() < end, "takeoff never accepted"
-        await asyncio.sleep(0.05)
-    await until(lambda: not vehicle.taking_off and vehicle.truth().altitude_m > altitude_m - 0.3,
-                4.0, "takeoff altitude")
-
-
-def horizontal_speed(vehicle: SimVehicle) -> float:
-    t = vehicle.truth()
-    return math.hypot(t.vn_mps, t.ve_mps)
 
 
 # ----------------------------------------------------------------- heartbeat, arming
