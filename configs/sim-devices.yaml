@@ -62,3 +62,6 @@ feedback:
     pitch_max_deg: 30
     yaw_limit_deg: 90
     max_rate_dps: 180
+
+sim:                         # the simulated vehicle carries a gimbal (ArduCopter: MNT1_TYPE)
+  params: {MNT1_TYPE: 1}

@@ -131,14 +131,19 @@ records:
 
 sim:                         # the simulated vehicle, used when vehicle.link is sim
   ekf_ready_s: 1             # it refuses to arm for this long after start (s)
-  takeoff_refuse_s: 1        # and refuses takeoff for this long after arming (s)
-  velocity_lag_s: 0.35       # first-order lag of its velocity controller (s)
-  max_accel_mps2: 5          # its acceleration limit (m/s^2)
+  takeoff_refuse_s: 0        # refuses takeoff this long after arming (s); ArduCopter: 0
+  velocity_lag_s: 0.35       # the course's fast simulation only (s); the vehicle flies ArduCopter's control
+  max_accel_mps2: 5          # the course's fast simulation only (m/s^2); the vehicle: WPNAV_ACCEL
   takeoff_speed_mps: 2.5     # its climb rate in a takeoff (m/s)
   home_lat_deg: 46.5191      # home position (deg): EPFL, Lausanne
   home_lon_deg: 6.5668
   home_alt_m: 400            # home altitude above sea level (m)
-  params: {}                 # ArduCopter parameters at power-up, e.g. {WPNAV_ACCEL: 800}; others stock
+  carried_north_m: 35        # carried this far north after its first GPS fix (EKF origin) (m)
+  carried_east_m: -20        # ... and east: LOCAL_POSITION_NED is about the origin, not home
+  # ArduCopter parameters at power-up (others stock). Stock ArduCopter brakes the paper's
+  # 40-deg turns (WPNAV_ACCEL 250); until flyer sets its own profile (vehicle.params, issue 10)
+  # the vehicle starts with it, as a SITL defaults file would. Then back to {}.
+  params: {WPNAV_ACCEL: 800, WPNAV_SPEED: 1300, ANGLE_MAX: 4500}
   radio:                     # an emulated SiK radio between flyer and the vehicle
     enabled: false
     baud: 57600              # serial rate at each end

@@ -24,7 +24,10 @@ ROOT = Path(__file__).resolve().parents[1]
 SIM_YAML = yaml.safe_load((ROOT / "configs" / "sim.yaml").read_text())
 
 # The sim's refusals are kept (the daemon must live through them) but short.
-FAST_SIM = {"ekf_ready_s": 0.6, "takeoff_refuse_s": 0.6}
+FAST_SIM: dict[str, Any] = {
+    "ekf_ready_s": 0.6,
+    "takeoff_refuse_s": 0.6,
+}  # sim.params (the profile the paper's constants need) comes from configs/sim.yaml
 # Test flights are recorded (records.enabled is the default) under pytest's own temporary
 # folder, which it rotates, never into ./flights; set by the session fixture below.
 FLIGHTS_ROOT: list[Path] = []
@@ -38,7 +41,7 @@ def _flights_under_tmp(tmp_path_factory: pytest.TempPathFactory) -> None:
 def sim_config(**sections: dict[str, Any]) -> Config:
     """configs/sim.yaml with some sections' keys overridden (nested dicts merge)."""
     data = copy.deepcopy(SIM_YAML)
-    data["sim"].update(FAST_SIM)
+    data["sim"].update(copy.deepcopy(FAST_SIM))
     data["logging"]["status_interval_s"] = 0.5
     if FLIGHTS_ROOT:
         data["records"]["root"] = str(FLIGHTS_ROOT[0])

@@ -1244,7 +1244,7 @@ class SimVehicle:
     # ============================================================== sending
     def _send_id(self, msg_id: int, now_s: float) -> None:
         builder = self._builders.get(msg_id)
-        if builder is None:
+        if builder is None or self._ep is None:
             return
         msg = builder(now_s)
         if msg is not None:

@@ -320,6 +320,8 @@ def test_sim_is_the_defaults_plus_its_two_switches() -> None:
     assert sim.safety.floor_m == 20
     want = _dump(Config())
     want["vehicle"]["auto_takeoff"]["enabled"] = True
+    # and, until flyer sets its own (vehicle.params), the vehicle's profile (issue 10)
+    want["sim"]["params"] = {"WPNAV_ACCEL": 800.0, "WPNAV_SPEED": 1300.0, "ANGLE_MAX": 4500.0}
     assert _dump(sim) == want
 
 
@@ -364,10 +366,13 @@ def schema_paths(model: type[BaseModel], prefix: str = "") -> list[str]:
     return paths
 
 
+_MAPPING_FIELDS = {"sim.params", "vehicle.params"}  # keys of their own: NAME: value
+
+
 def _paths_in(data: dict[str, Any], prefix: str = "") -> set[str]:
     paths: set[str] = set()
     for key, value in data.items():
-        if isinstance(value, dict) and value:  # {}: a mapping field left empty (sim.params)
+        if isinstance(value, dict) and f"{prefix}{key}" not in _MAPPING_FIELDS:
             paths |= _paths_in(value, f"{prefix}{key}.")
         else:
             paths.add(f"{prefix}{key}")

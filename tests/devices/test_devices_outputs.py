@@ -162,7 +162,9 @@ def test_gimbal_messages_on_the_wire():
 
 @pytest.mark.parametrize("protocol", ["gimbal_manager", "mount_control"])
 async def test_the_vehicle_receives_the_gimbal_stream(protocol):
-    vehicle = SimVehicle(config_from_data({}).sim, parse_link_url("udpin:127.0.0.1:0"))
+    # a vehicle with a mount (MNT1_TYPE): with none, ArduCopter fails every gimbal command
+    vehicle = SimVehicle(config_from_data({"sim": {"params": {"MNT1_TYPE": 1}}}).sim,
+                         parse_link_url("udpin:127.0.0.1:0"))
     vtask = asyncio.create_task(vehicle.run())
     await asyncio.wait_for(vehicle.ready.wait(), 2)
     session = VehicleSession(VehicleConfig(),

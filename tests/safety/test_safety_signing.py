@@ -47,7 +47,11 @@ def test_signed_packets_carry_a_signature_and_unsigned_are_rejected():
 async def test_an_unsigned_vehicle_is_not_listened_to(fly, make_config, tmp_path):
     key = tmp_path / "flyer.key"
     key.write_bytes(KEY)
-    flight = await fly(make_config(safety={"signing_key_file": str(key)}))
+    # a vehicle that streams unasked (SR0_ rates set, as many SITL setups have): nothing
+    # flyer could sign or ask for, only telemetry it must not listen to
+    streams = {f"SR0_{s}": 4.0 for s in ("EXT_STAT", "POSITION", "EXTRA1", "EXTRA2", "EXTRA3")}
+    flight = await fly(make_config(safety={"signing_key_file": str(key)},
+                                   sim={"params": streams}))
     await flight.until(
         lambda: flight.daemon.session is not None
         and flight.daemon.session.endpoint.mav.signing.reject_count > 10,
