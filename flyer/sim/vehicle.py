@@ -7,18 +7,21 @@ the shell around it: one `MavlinkEndpoint`, a physics tick on absolute deadlines
 monotonic clock, telemetry streamed from that tick, and Copter's rules for modes,
 arming, takeoff and GUIDED setpoints, as ArduCopter 4.x applies them:
 
-- the estimator is not ready for `SimConfig.ekf_ready_s` after boot: arming is refused
-  with MAV_RESULT_FAILED and a "PreArm: ..." STATUSTEXT (every time);
-- for `SimConfig.takeoff_refuse_s` after arming, MAV_CMD_NAV_TAKEOFF is refused with
-  MAV_RESULT_FAILED and no text (what a real autopilot does while its motors spool up);
-- armed on the ground and not taking off for `auto_disarm_s` (DISARM_DELAY, 10 s) it
-  disarms by itself;
-- SET_POSITION_TARGET_LOCAL_NED only in GUIDED; BODY frames rotate vx, vy by yaw only;
-  an unsupported frame, a bad type_mask or a non-finite value stops the vehicle; no
-  setpoint for `guid_timeout_s` (GUID_TIMEOUT, 3 s) in velocity control stops it; a
-  setpoint while armed and still on the ground in GUIDED switches to velocity control,
-  which keeps a landed vehicle on the ground: a takeoff in its spool-up is aborted
-  (counted in `takeoff_aborted_by_setpoint`).
+- arming: refused with "Arm: ..." texts while the estimator is not ready
+  (`SimConfig.ekf_ready_s`), the GCS failsafe is on or the mode is not armable;
+  "PreArm: ..." every 30 s otherwise; NAV_TAKEOFF accepted right after arming, lift-off
+  after the motor wait (ARMING_DELAY_S + MOT_SPOOL_TIME + TAKEOFF_RAMP_S);
+- the land detector: landed 1 s after touchdown; DISARM_DELAY after that;
+- SET_POSITION_TARGET_LOCAL_NED in GUIDED and the modes built on it; BODY frames rotate
+  vx, vy by yaw only; an unsupported frame, a bad type_mask or a non-finite value stops
+  the vehicle; no setpoint for GUID_TIMEOUT in velocity control stops it; a setpoint while
+  armed and still on the ground switches to velocity control, which keeps a landed vehicle
+  on the ground: a takeoff waiting for its motors is aborted (`takeoff_aborted_by_setpoint`);
+- the parameters (flyer/sim/params.py) drive the rest: GUIDED's control
+  (flyer/sim/guided.py via QuadDynamics), the streams (flyer/sim/streams.py), the GCS
+  failsafe (flyer/sim/failsafe.py); the messages are built in flyer/sim/telemetry.py.
+
+docs/simulation.md lists every rule with the ArduPilot file it follows.
 
 Everything received is hostile: undecodable bytes are counted by the endpoint
 (`link_stats.bad_packets`), a message the handlers cannot use is counted in `rejected`;
@@ -32,8 +35,6 @@ import math
 import time
 from collections import Counter, deque
 from collections.abc import Callable, Mapping
-from dataclasses import dataclass
-from enum import IntEnum
 from typing import Any
 
 import structlog
@@ -45,13 +46,30 @@ from flyer.link.url import LinkUrl
 from flyer.sim.dynamics import Guidance, QuadDynamics, QuadState
 from flyer.sim.failsafe import GcsFailsafe
 from flyer.sim.guided import GuidedLimits
+from flyer.sim.modes import (
+    _AUTOPILOT_ONLY_MODES,
+    _NAV_MODES,
+    ARMABLE_MODES,
+    GUIDED_LIKE_MODES,
+    CopterMode,
+)
 from flyer.sim.params import ParamProtocol, ParamStore
+from flyer.sim.records import (
+    CommandRecord,
+    GimbalRecord,
+    SetpointRecord,
+    StatusTextRecord,
+    TruthSample,
+)
 from flyer.sim.streams import TelemetryStreams
+from flyer.sim.telemetry import (
+    EKF_HEALTHY_FLAGS,
+    TelemetryMixin,
+    _clamp_int,
+    _finite,
+)
 
 log = structlog.get_logger("flyer.sim")
-
-# ArduPilot's LATLON_TO_M: metres per 1e-7 degree of latitude (flat earth about home).
-_LATLON_TO_M = 0.011131884502145034
 
 FORCE_ARM_MAGIC = 2989.0  # param2 of MAV_CMD_COMPONENT_ARM_DISARM: arm without checks
 FORCE_DISARM_MAGIC = 21196.0  # param2: disarm even in the air
@@ -79,86 +97,6 @@ _RELATIVE_POSITION_FRAMES = frozenset(
     }
 )
 
-EKF_HEALTHY_FLAGS = (
-    mavlink2.EKF_ATTITUDE
-    | mavlink2.EKF_VELOCITY_HORIZ
-    | mavlink2.EKF_VELOCITY_VERT
-    | mavlink2.EKF_POS_HORIZ_REL
-    | mavlink2.EKF_POS_HORIZ_ABS
-    | mavlink2.EKF_POS_VERT_ABS
-    | mavlink2.EKF_PRED_POS_HORIZ_REL
-    | mavlink2.EKF_PRED_POS_HORIZ_ABS
-)  # 831: what a healthy ArduPilot EKF3 reports without a rangefinder
-
-_SENSORS = (
-    mavlink2.MAV_SYS_STATUS_SENSOR_3D_GYRO
-    | mavlink2.MAV_SYS_STATUS_SENSOR_3D_ACCEL
-    | mavlink2.MAV_SYS_STATUS_SENSOR_3D_MAG
-    | mavlink2.MAV_SYS_STATUS_SENSOR_ABSOLUTE_PRESSURE
-    | mavlink2.MAV_SYS_STATUS_SENSOR_GPS
-    | mavlink2.MAV_SYS_STATUS_SENSOR_ANGULAR_RATE_CONTROL
-    | mavlink2.MAV_SYS_STATUS_SENSOR_ATTITUDE_STABILIZATION
-    | mavlink2.MAV_SYS_STATUS_SENSOR_YAW_POSITION
-    | mavlink2.MAV_SYS_STATUS_SENSOR_Z_ALTITUDE_CONTROL
-    | mavlink2.MAV_SYS_STATUS_SENSOR_XY_POSITION_CONTROL
-    | mavlink2.MAV_SYS_STATUS_SENSOR_MOTOR_OUTPUTS
-    | mavlink2.MAV_SYS_STATUS_SENSOR_RC_RECEIVER
-    | mavlink2.MAV_SYS_STATUS_AHRS
-    | mavlink2.MAV_SYS_STATUS_LOGGING
-    | mavlink2.MAV_SYS_STATUS_SENSOR_BATTERY
-    | mavlink2.MAV_SYS_STATUS_PREARM_CHECK
-)
-
-
-class CopterMode(IntEnum):
-    """ArduCopter's custom_mode numbers (the subset this vehicle flies)."""
-
-    STABILIZE = 0
-    ACRO = 1
-    ALT_HOLD = 2
-    AUTO = 3
-    GUIDED = 4
-    LOITER = 5
-    RTL = 6
-    LAND = 9
-    POSHOLD = 16
-    BRAKE = 17
-    AVOID_ADSB = 19
-    GUIDED_NOGPS = 20
-    FOLLOW = 23
-
-
-ARMABLE_MODES = frozenset(
-    {
-        CopterMode.STABILIZE,
-        CopterMode.ACRO,
-        CopterMode.ALT_HOLD,
-        CopterMode.GUIDED,
-        CopterMode.GUIDED_NOGPS,
-        CopterMode.LOITER,
-        CopterMode.POSHOLD,
-    }
-)
-# Modes in which ArduCopter takes SET_POSITION_TARGET_* (Mode::in_guided_mode(): GUIDED and
-# the modes built on it, ArduCopter/mode.h); AUTO too while it runs a NAV_GUIDED_ENABLE item.
-GUIDED_LIKE_MODES = frozenset(
-    {CopterMode.GUIDED, CopterMode.GUIDED_NOGPS, CopterMode.AVOID_ADSB, CopterMode.FOLLOW}
-)
-# Modes only the autopilot itself enters (AP_Avoidance, AP_Follow with a target).
-_AUTOPILOT_ONLY_MODES = frozenset({CopterMode.AVOID_ADSB, CopterMode.FOLLOW})
-# Modes that set MAV_MODE_FLAG_GUIDED_ENABLED and need a position estimate once armed.
-_NAV_MODES = frozenset(
-    {
-        CopterMode.AUTO,
-        CopterMode.GUIDED,
-        CopterMode.LOITER,
-        CopterMode.RTL,
-        CopterMode.POSHOLD,
-        CopterMode.BRAKE,
-        CopterMode.AVOID_ADSB,
-        CopterMode.FOLLOW,
-    }
-)
 
 # ArduCopter/config.h ARMING_DELAY_SEC: armed motors wait this long before they spin up;
 # then MOT_SPOOL_TIME, then the takeoff's throttle ramp (ArduCopter/takeoff.cpp) until the
@@ -173,113 +111,7 @@ PREARM_DISPLAY_PERIOD_S = 30.0
 GUID_OPTION_IGNORE_PILOT_YAW = 4  # ModeGuided::Option::IgnorePilotYaw (1 << 2)
 
 
-# ------------------------------------------------------------------ records
-@dataclass(frozen=True, slots=True)
-class SetpointRecord:
-    """One SET_POSITION_TARGET_LOCAL_NED as received, and what the vehicle made of it.
-
-    `obeyed`: taken as the GUIDED target (on the ground that target cannot move the
-    vehicle). `outcome`: ok | on_ground | takeoff_aborted | takeoff_interrupted |
-    not_guided | bad_frame | bad_type_mask | non_finite | wrong_target.
-    """
-
-    t_rx_s: float  # monotonic receive time
-    frame: int
-    type_mask: int
-    vx_mps: float
-    vy_mps: float
-    vz_mps: float  # down positive, in every accepted frame
-    yaw_rate_rps: float
-    x_m: float
-    y_m: float
-    z_m: float
-    yaw_rad: float
-    custom_mode: int  # the vehicle's mode when it arrived
-    obeyed: bool
-    outcome: str
-    altitude_m: float = math.nan  # where the vehicle really was when it arrived
-
-
-@dataclass(frozen=True, slots=True)
-class CommandRecord:
-    """A command received (COMMAND_LONG, COMMAND_INT or SET_MODE) and the result sent."""
-
-    t_rx_s: float
-    via: str  # "COMMAND_LONG" | "COMMAND_INT" | "SET_MODE"
-    command: int  # MAV_CMD_*; 11 (the SET_MODE message id) for SET_MODE, as ArduPilot acks it
-    params: tuple[float, ...]  # param1..param7; COMMAND_INT: param1..4, x, y, z
-    result: int  # MAV_RESULT_*
-    source_system: int
-    source_component: int
-
-
-@dataclass(frozen=True, slots=True)
-class GimbalRecord:
-    """A gimbal command received. NaN where the command does not carry the value."""
-
-    t_rx_s: float
-    via: str  # "GIMBAL_MANAGER_SET_PITCHYAW" | "DO_GIMBAL_MANAGER_PITCHYAW" |
-    #           "DO_MOUNT_CONTROL" | "MOUNT_CONTROL"
-    pitch_rad: float
-    roll_rad: float
-    yaw_rad: float
-    pitch_rate_rps: float
-    yaw_rate_rps: float
-    flags: int  # GIMBAL_MANAGER_FLAGS; 0 for the mount paths
-    mount_mode: int  # MAV_MOUNT_MODE for DO_MOUNT_CONTROL, else -1
-
-
-@dataclass(frozen=True, slots=True)
-class StatusTextRecord:
-    """A STATUSTEXT the vehicle sent (or would have, if the link was paused)."""
-
-    t_s: float
-    severity: int
-    text: str
-
-
-@dataclass(frozen=True, slots=True)
-class TruthSample:
-    """Where the simulated vehicle really is (NED about home, down positive)."""
-
-    t_s: float
-    north_m: float
-    east_m: float
-    down_m: float
-    altitude_m: float
-    vn_mps: float
-    ve_mps: float
-    vd_mps: float
-    roll_rad: float
-    pitch_rad: float
-    yaw_rad: float
-    yaw_rate_rps: float
-    armed: bool
-    landed: bool
-    custom_mode: int
-    distance_m: float  # path length flown since start
-
-
-def _finite(*values: float) -> bool:
-    return all(math.isfinite(v) for v in values)
-
-
-def _clamp_int(value: float, low: int, high: int) -> int:
-    if not math.isfinite(value):
-        return 0
-    return max(low, min(high, round(value)))
-
-
-def _i16(value: float) -> int:
-    return _clamp_int(value, -32768, 32767)
-
-
-def _cdeg_360(angle_rad: float) -> int:
-    """Heading in centidegrees, 0..35999."""
-    return _clamp_int(math.degrees(angle_rad) * 100.0, -10**9, 10**9) % 36000
-
-
-class SimVehicle:
+class SimVehicle(TelemetryMixin):
     """A simulated ArduCopter on `link_url` (listen with udpin/tcpin, or udpout/tcp to a GCS).
 
     `await run()` until cancelled; `ready` is set (and `local_port` valid) once the
@@ -1272,181 +1104,6 @@ class SimVehicle:
         self.statustexts.append(StatusTextRecord(self._now_s, severity, text))
         if self._ep is not None:
             self._send(self._ep.mav.statustext_encode(severity, text.encode()[:50]))
-
-    # --------------------------------------------------------- telemetry
-    def _boot_ms(self, now_s: float) -> int:
-        return int((now_s - self._boot_s) * 1000.0) & 0xFFFFFFFF
-
-    def _lat_lon_e7(self, north_m: float | None = None, east_m: float | None = None
-                    ) -> tuple[int, int]:
-        """A point of the truth frame (default: where the vehicle is) as lat/lon * 1e7."""
-        s = self._dyn.state
-        n = s.north_m if north_m is None else north_m
-        e = s.east_m if east_m is None else east_m
-        lat = self._start_lat_e7 + n / _LATLON_TO_M
-        lon = self._start_lon_e7 + e / (_LATLON_TO_M * self._lon_scale)
-        return _clamp_int(lat, -900_000_000, 900_000_000), _clamp_int(
-            lon, -1_800_000_000, 1_800_000_000
-        )
-
-    def _heartbeat(self, now_s: float) -> MAVLinkMessage | None:
-        assert self._ep is not None
-        base = (
-            mavlink2.MAV_MODE_FLAG_STABILIZE_ENABLED
-            | mavlink2.MAV_MODE_FLAG_MANUAL_INPUT_ENABLED
-            | mavlink2.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED
-        )
-        if self.mode in _NAV_MODES:
-            base |= mavlink2.MAV_MODE_FLAG_GUIDED_ENABLED
-        if self.armed:
-            base |= mavlink2.MAV_MODE_FLAG_SAFETY_ARMED
-        status = mavlink2.MAV_STATE_ACTIVE if self.armed else mavlink2.MAV_STATE_STANDBY
-        return self._ep.mav.heartbeat_encode(
-            mavlink2.MAV_TYPE_QUADROTOR, mavlink2.MAV_AUTOPILOT_ARDUPILOTMEGA, base,
-            int(self.mode), status, 3,
-        )
-
-    def _sys_status(self, now_s: float) -> MAVLinkMessage | None:
-        assert self._ep is not None
-        healthy = _SENSORS
-        if not self.ekf_ready(now_s):
-            healthy &= ~(mavlink2.MAV_SYS_STATUS_PREARM_CHECK | mavlink2.MAV_SYS_STATUS_AHRS)
-        enabled = _SENSORS
-        if not self.armed:
-            enabled &= ~mavlink2.MAV_SYS_STATUS_SENSOR_MOTOR_OUTPUTS
-        remaining = max(0.0, 100.0 - self._armed_time_s / 36.0)  # about an hour of flight
-        flying = self.armed and not self._dyn.landed
-        current_ca = 1500 if flying else 200 if self.armed else 50
-        voltage_mv = int(12600 - 2100 * (1.0 - remaining / 100.0))
-        return self._ep.mav.sys_status_encode(
-            _SENSORS, enabled, healthy, 200, voltage_mv, current_ca, int(remaining),
-            0, 0, 0, 0, 0, 0,
-        )
-
-    def _gps_raw_int(self, now_s: float) -> MAVLinkMessage | None:
-        assert self._ep is not None
-        s = self._dyn.state
-        lat, lon = self._lat_lon_e7()
-        fixed = now_s - self._boot_s >= 0.5 * self.cfg.ekf_ready_s
-        return self._ep.mav.gps_raw_int_encode(
-            int((now_s - self._boot_s) * 1e6), 3 if fixed else 1, lat, lon,
-            _clamp_int((self.cfg.home_alt_m + s.altitude_m) * 1000.0, -2**31, 2**31 - 1),
-            121, 200, _clamp_int(s.groundspeed_mps * 100.0, 0, 65534),
-            _cdeg_360(math.atan2(s.ve_mps, s.vn_mps)), 12 if fixed else 4,
-        )
-
-    def _attitude(self, now_s: float) -> MAVLinkMessage | None:
-        assert self._ep is not None
-        s = self._dyn.state
-        return self._ep.mav.attitude_encode(
-            self._boot_ms(now_s), s.roll_rad, s.pitch_rad, s.yaw_rad,
-            s.roll_rate_rps, s.pitch_rate_rps, s.yaw_rate_rps,
-        )
-
-    def _local_position_ned(self, now_s: float) -> MAVLinkMessage | None:
-        if not self.ekf_ready(now_s):
-            return None  # no EKF origin yet: ArduPilot does not send it
-        assert self._ep is not None
-        s = self._dyn.state
-        # about the EKF origin (AP_AHRS::get_relative_position_NED_origin), not home
-        return self._ep.mav.local_position_ned_encode(
-            self._boot_ms(now_s), s.north_m - self._origin_n_m, s.east_m - self._origin_e_m,
-            s.down_m, s.vn_mps, s.ve_mps, s.vd_mps,
-        )
-
-    def _global_position_int(self, now_s: float) -> MAVLinkMessage | None:
-        assert self._ep is not None
-        s = self._dyn.state
-        lat, lon = self._lat_lon_e7()
-        return self._ep.mav.global_position_int_encode(
-            self._boot_ms(now_s), lat, lon,
-            _clamp_int((self.cfg.home_alt_m + s.altitude_m) * 1000.0, -2**31, 2**31 - 1),
-            _clamp_int(s.altitude_m * 1000.0, -2**31, 2**31 - 1),
-            _i16(s.vn_mps * 100.0), _i16(s.ve_mps * 100.0), _i16(s.vd_mps * 100.0),
-            _cdeg_360(s.yaw_rad),
-        )
-
-    def _vfr_hud(self, now_s: float) -> MAVLinkMessage | None:
-        assert self._ep is not None
-        s = self._dyn.state
-        flying = self.armed and not s.landed
-        throttle = _clamp_int(38.0 - 3.0 * s.ad_mps2, 0, 100) if flying else 0
-        speed = s.groundspeed_mps
-        return self._ep.mav.vfr_hud_encode(
-            speed, speed, _cdeg_360(s.yaw_rad) // 100, throttle,
-            self.cfg.home_alt_m + s.altitude_m, -s.vd_mps,
-        )
-
-    def _ekf_status_report(self, now_s: float) -> MAVLinkMessage | None:
-        assert self._ep is not None
-        since_boot = now_s - self._boot_s
-        if self.ekf_ready(now_s):
-            flags, variance = EKF_HEALTHY_FLAGS, 0.02
-        elif since_boot >= 0.5 * self.cfg.ekf_ready_s:
-            flags, variance = mavlink2.EKF_ATTITUDE | mavlink2.EKF_CONST_POS_MODE, 0.8
-        else:
-            flags, variance = mavlink2.EKF_UNINITIALIZED, 1.0
-        return self._ep.mav.ekf_status_report_encode(
-            flags, variance, variance, variance, variance, 0.0, 0.0
-        )
-
-    def _extended_sys_state(self, now_s: float) -> MAVLinkMessage | None:
-        assert self._ep is not None
-        dyn = self._dyn
-        if self.land_complete:  # the land detector's verdict, not the contact
-            landed = mavlink2.MAV_LANDED_STATE_ON_GROUND
-        elif dyn.landed:
-            landed = mavlink2.MAV_LANDED_STATE_LANDING
-        elif dyn.taking_off:
-            landed = mavlink2.MAV_LANDED_STATE_TAKEOFF
-        elif dyn.landing:
-            landed = mavlink2.MAV_LANDED_STATE_LANDING
-        else:
-            landed = mavlink2.MAV_LANDED_STATE_IN_AIR
-        return self._ep.mav.extended_sys_state_encode(mavlink2.MAV_VTOL_STATE_UNDEFINED, landed)
-
-    def _home_position(self, now_s: float) -> MAVLinkMessage | None:
-        if not self._home_set:
-            return None
-        assert self._ep is not None
-        lat, lon = self._lat_lon_e7(self._home_n_m, self._home_e_m)
-        # x, y, z: home relative to the EKF origin (GCS_MAVLINK::send_home_position)
-        return self._ep.mav.home_position_encode(
-            lat, lon, round(self.cfg.home_alt_m * 1000.0),
-            self._home_n_m - self._origin_n_m, self._home_e_m - self._origin_e_m, 0.0,
-            [1.0, 0.0, 0.0, 0.0], 0.0, 0.0, 0.0, int((now_s - self._boot_s) * 1e6),
-        )
-
-    def _gps_global_origin(self, now_s: float) -> MAVLinkMessage | None:
-        if not self.ekf_ready(now_s):
-            return None
-        assert self._ep is not None
-        lat, lon = self._lat_lon_e7(self._origin_n_m, self._origin_e_m)
-        return self._ep.mav.gps_global_origin_encode(
-            lat, lon, round(self.cfg.home_alt_m * 1000.0), int((now_s - self._boot_s) * 1e6)
-        )
-
-    def _autopilot_version(self, now_s: float) -> MAVLinkMessage | None:
-        assert self._ep is not None
-        capabilities = (
-            mavlink2.MAV_PROTOCOL_CAPABILITY_MAVLINK2
-            | mavlink2.MAV_PROTOCOL_CAPABILITY_SET_POSITION_TARGET_LOCAL_NED
-            | mavlink2.MAV_PROTOCOL_CAPABILITY_COMMAND_INT
-            | mavlink2.MAV_PROTOCOL_CAPABILITY_PARAM_FLOAT
-        )
-        version = (4 << 24) | (5 << 16) | (7 << 8) | mavlink2.FIRMWARE_VERSION_TYPE_OFFICIAL
-        return self._ep.mav.autopilot_version_encode(
-            capabilities, version, 0, 0, 0, [0] * 8, [0] * 8, [0] * 8, 0, 0, 0
-        )
-
-    def _sample(self, now_s: float) -> TruthSample:
-        s = self._dyn.state
-        return TruthSample(
-            now_s, s.north_m, s.east_m, s.down_m, s.altitude_m, s.vn_mps, s.ve_mps, s.vd_mps,
-            s.roll_rad, s.pitch_rad, s.yaw_rad, s.yaw_rate_rps, self.armed, s.landed,
-            int(self.mode), s.distance_m,
-        )
-
 
 async def serve_sim_vehicle(
     cfg: SimConfig, url: LinkUrl, *, stop: asyncio.Event, **options: Any
