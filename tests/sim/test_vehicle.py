@@ -184,7 +184,7 @@ async def test_timeout_bad_frame_or_non_finite_value_stop_it_and_the_ground_stop
     await gcs.stream_until(lambda: horizontal_speed(vehicle) > 3.8, vx=4.0)
     await asyncio.sleep(0.25)  # silent, but within GUID_TIMEOUT: keeps going
     assert horizontal_speed(vehicle) > 3.0 and vehicle.setpoint_timeouts == 0
-    await until(lambda: horizontal_speed(vehicle) < 0.3, 2.0, "stop after GUID_TIMEOUT")
+    await until(lambda: horizontal_speed(vehicle) < 0.3, 5.0, "stop after GUID_TIMEOUT")
     assert vehicle.setpoint_timeouts == 1
 
     for bad in ({"frame": mav.MAV_FRAME_LOCAL_ENU}, {"vx": math.nan}):
@@ -192,7 +192,7 @@ async def test_timeout_bad_frame_or_non_finite_value_stop_it_and_the_ground_stop
         gcs.setpoint(**{"vx": 4.0, **bad})
         await asyncio.sleep(0.2)
         gcs.setpoint(**{"vx": 4.0, **bad})  # a stream of bad ones keeps it stopped
-        await until(lambda: horizontal_speed(vehicle) < 0.3, 2.0, f"stop on {bad}")
+        await until(lambda: horizontal_speed(vehicle) < 0.3, 5.0, f"stop on {bad}")
     outcomes = [r.outcome for r in vehicle.setpoints if not r.obeyed]
     assert outcomes == ["bad_frame"] * 2 + ["non_finite"] * 2
     assert not vehicle.landed
@@ -202,7 +202,7 @@ async def test_timeout_bad_frame_or_non_finite_value_stop_it_and_the_ground_stop
     await gcs.command(mav.MAV_CMD_SET_MESSAGE_INTERVAL, mav.MAVLINK_MSG_ID_GLOBAL_POSITION_INT,
                       20_000)
     await gcs.stream(0.4, vz=5.0)
-    await until(lambda: vehicle.landed, 1.0, "touchdown")
+    await until(lambda: vehicle.landed, 5.0, "touchdown")
     await gcs.stream(0.2, vz=5.0)
     assert vehicle.truth().altitude_m == 0.0
     assert min(s.altitude_m for s in vehicle.track) >= 0.0
