@@ -142,6 +142,12 @@ def test_config_names_an_unknown_parameter_by_its_path():
     }
 
 
+def test_the_configs_list_of_names_is_the_tables():
+    from flyer.config import SIM_PARAM_NAMES
+
+    assert {d.name for d in PARAM_DEFS} == SIM_PARAM_NAMES
+
+
 def test_store_semantics():
     assert stored_value("int16", 2999.999) == 3000.0  # +0.01, then truncated
     assert stored_value("int16", 1e9) == 32767.0
