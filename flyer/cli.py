@@ -138,12 +138,17 @@ def cmd_run(args: argparse.Namespace) -> int:
     if summary is None:
         return EXIT_USAGE
     _print_summary(summary)
+    params_failed = bool(summary.get("vehicle_params", {}).get("failed"))
     if args.summary is not None:
         try:
             args.summary.write_text(json.dumps(summary, indent=2) + "\n")
         except OSError as exc:
             print(f"--summary {args.summary}: cannot write ({exc.strerror})", file=sys.stderr)
             return EXIT_ERROR
+    if params_failed:  # vehicle.params did not hold: the user's profile, exit 2
+        print("vehicle.params: the profile could not be set (the lines above say why)",
+              file=sys.stderr)
+        return EXIT_USAGE
     return EXIT_OK
 
 

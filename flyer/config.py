@@ -18,6 +18,7 @@ from typing import Annotated, Any, Literal
 
 import yaml
 from pydantic import (
+    AfterValidator,
     BaseModel,
     BeforeValidator,
     ConfigDict,
@@ -80,6 +81,29 @@ class AutoTakeoff(_Model):
     retry_interval_s: float = Field(0.5, gt=0, le=10)
 
 
+PARAM_NAME_MAX = 16  # MAVLink param_id is char[16] (flyer.vehicle.params checks the wire)
+_PARAM_NAME = re.compile(r"[A-Za-z0-9_]+\Z")
+_FLOAT32_MAX = 3.4028234663852886e38  # a PARAM_SET value is a float32
+
+
+def _param_name(name: str) -> str:
+    if not _PARAM_NAME.match(name):
+        raise PydanticCustomError(
+            "param_name", "a parameter name is letters, digits and _, got {got}",
+            {"got": _show(name)},
+        )
+    if len(name) > PARAM_NAME_MAX:
+        raise PydanticCustomError(
+            "param_name", "a parameter name has at most {n} characters, got {got} ({size})",
+            {"n": PARAM_NAME_MAX, "got": _show(name), "size": len(name)},
+        )
+    return name
+
+
+ParamName = Annotated[str, AfterValidator(_param_name)]
+ParamNumber = Annotated[float, Field(ge=-_FLOAT32_MAX, le=_FLOAT32_MAX)]
+
+
 class VehicleConfig(_Model):
     link: Link = Field(default_factory=lambda: LinkUrl("sim"))
     autopilot: Literal["ardupilot", "px4"] = "ardupilot"
@@ -92,6 +116,11 @@ class VehicleConfig(_Model):
     telemetry_hz: float = Field(30.0, gt=0, le=500)
     telemetry_timeout_s: float = Field(1.0, gt=0)
     auto_takeoff: AutoTakeoff = Field(default_factory=AutoTakeoff)
+    # parameter profile: set after connect, each verified by its echo, before any arming
+    # or steering (flyer.vehicle.profile); restored on exit with params_restore
+    params: dict[ParamName, ParamNumber] = Field(default_factory=dict)
+    params_restore: bool = False
+    params_timeout_s: float = Field(10.0, gt=0, le=600)
 
 
 class ControllerConfig(_Model):
@@ -488,7 +517,7 @@ _ACCEPTS = {
 }
 
 # Raised by this module with the whole sentence, "got" included.
-_OWN_ERRORS = frozenset({"bank_too_steep", "pitch_too_steep", "link_type"})
+_OWN_ERRORS = frozenset({"bank_too_steep", "pitch_too_steep", "link_type", "param_name"})
 
 _BOUNDS = {
     "greater_than": ("gt", "must be greater than"),
@@ -526,7 +555,7 @@ def _describe(error: Any) -> str:
 
 
 def _problem(error: Any) -> str:
-    loc = tuple(error["loc"])
+    loc = tuple(item for item in error["loc"] if item != "[key]")  # a dict key's own error
     # invalid_key: the key itself is the last item, even when YAML made it an int.
     return f"{_path(loc, index_ints=error['type'] != 'invalid_key')}: {_describe(error)}"
 

@@ -50,11 +50,13 @@ from flyer.records.writer import FlightRecorder, open_recorder
 from flyer.safety.envelope import Fence, limit_command, shape_command
 from flyer.safety.failsafe import Action, FailsafeInputs, Failsafes
 from flyer.safety.kill_switch import RECENTRE_KEY, RELEASE_KEY, watch_terminal_keys
+from flyer.vehicle.profile import VehicleParams
 from flyer.vehicle.session import RESULT_NAMES, VehicleSession
 
 log = structlog.get_logger("flyer")
 
 SHUTDOWN_TIMEOUT_S = 0.8  # the whole exit must fit in 1 s
+PARAMS_RESTORE_S = 0.3  # of that: vehicle.params_restore, beside the stop's zero setpoints
 STOP_SETPOINTS = 3  # zero-velocity setpoints sent on the way out
 STALL_S = 0.25  # a tick this late is a stall: skip ahead instead of catching up
 PLATFORM_PARK_S = 0.4  # of that second: the platform eases towards level, then STOP
@@ -131,6 +133,7 @@ class Daemon:
         self._watch_terminal = watch_terminal  # the kill key on flyer's own terminal
         self._link_override = link_url
         self.session: VehicleSession | None = None
+        self.params: VehicleParams | None = None  # limits read, profile set (flyer.vehicle.profile)
         self.recorder: FlightRecorder | None = None  # the flight folder (records.enabled)
         self.gcs: GcsForwarder | None = GcsForwarder(cfg.gcs, cfg.vehicle) if cfg.gcs.link else None
         self.sim: Any = None
@@ -182,6 +185,7 @@ class Daemon:
                     latency=LinkLatency(self.cfg.latency.window, self.cfg.vehicle.target_system),
                 )
                 session.on_packet = self._on_packet
+                self.params = VehicleParams(session, self.cfg, on_event=self._record)
                 if self.cfg.safety.signing_key_file:
                     key = load_signing_key(self.cfg.safety.signing_key_file)
                     enable_signing(session.endpoint.mav, key)
@@ -197,6 +201,7 @@ class Daemon:
                 tg.create_task(session.heartbeat_loop(), name="heartbeat")
                 tg.create_task(session.timesync_loop(self.cfg.latency.timesync_hz), name="timesync")
                 tg.create_task(self._telemetry_request_loop(), name="telemetry-request")
+                tg.create_task(self._params_loop(), name="params")
                 self._start_devices(tg)
                 tg.create_task(self._paddles_loop(), name="paddles")
                 tg.create_task(self._control_loop(), name="control")
@@ -260,12 +265,17 @@ class Daemon:
             return
         try:
             async with asyncio.timeout(SHUTDOWN_TIMEOUT_S):
+                restore = None
+                if self.params is not None:  # old parameter values back, in parallel
+                    restore = asyncio.create_task(self.params.restore(PARAMS_RESTORE_S))
                 if self.phase in (Phase.STEER, Phase.CLIMB, Phase.HOLD):
                     # Not a graceful stop (a task failed): send the zeros from here.
                     zero = VelocityCommand(0.0, 0.0, 0.0, 0.0, time.monotonic())
                     for _ in range(STOP_SETPOINTS):
                         session.send_velocity(zero)
                         await asyncio.sleep(1.0 / self.cfg.vehicle.rate_hz)
+                if restore is not None:
+                    await restore
                 self.feedback.put(FeedbackFrame(0.0, 0.0, 0.0, time.monotonic()), time.monotonic())
                 await session.endpoint.close()
                 if self.platform_out is not None:  # ease towards level, then STOP, close
@@ -293,7 +303,8 @@ class Daemon:
                     return Phase.TAKEOFF
                 return Phase.CLIMB
             return Phase.HOLD
-        if s.in_guided and s.armed and not s.landed:
+        ready = self.params is not None and self.params.ready.is_set()
+        if s.in_guided and s.armed and not s.landed and ready:  # ready: the profile holds
             return Phase.STEER
         return Phase.HOLD
 
@@ -535,12 +546,22 @@ class Daemon:
                 await asyncio.sleep(0.2)
             log.info("vehicle heartbeat back")
 
+    async def _params_loop(self) -> None:
+        """Limits and parameter profile at connect (and after a reboot); a profile that
+        does not hold ends the run (`flyer run` exits 2): flyer neither arms nor steers."""
+        assert self.params is not None
+        if not await self.params.apply_profile():
+            raise _Stop
+        await self.params.watch_reboots()
+
     async def _auto_takeoff(self) -> None:
         """Simulation only: GUIDED, arm, take off; retry each refusal, log each reason once."""
         s = self.session
         assert s is not None
         at = self.cfg.vehicle.auto_takeoff
         await s.first_heartbeat.wait()
+        assert self.params is not None
+        await self.params.ready.wait()  # never arm before the parameter profile holds
         waited_s = time.monotonic()
         said_waiting = False
 
@@ -670,6 +691,8 @@ class Daemon:
                 platform=self.platform_out, gimbal=self.gimbal_out,
             ),
         }
+        if self.params is not None:  # vehicle_limits, vehicle_params, turn_authority
+            out.update(self.params.summary())
         if self.sim is not None:  # what the embedded vehicle received
             out["sim_vehicle"] = {
                 "setpoints": len(self.sim.setpoints),

@@ -97,3 +97,31 @@ class HeadPose:
     pitch_rad: float
     roll_rad: float
     t_s: float
+
+
+@dataclass(frozen=True, slots=True)
+class Limit:
+    """One kinematic limit in SI units (those of the field holding it), and its origin.
+
+    `knob` is what to change to move it: the vehicle's parameter (WPNAV_ACCEL) or the
+    config key (safety.max_speed_mps); `per_si` converts SI to the knob's units (cm/s per
+    m/s: 100). `value` inf means no bound is known.
+    """
+
+    value: float
+    source: str  # "WPNAV_ACCEL=250" (what the vehicle said) or "config safety.max_speed_mps"
+    knob: str = ""
+    per_si: float = 1.0
+
+
+@dataclass(frozen=True, slots=True)
+class VehicleLimits:
+    """What the vehicle's own controller lets a velocity setpoint do (SI units)."""
+
+    max_speed_mps: Limit  # horizontal
+    max_accel_mps2: Limit  # horizontal, the whole vector
+    max_lean_rad: Limit
+    max_climb_mps: Limit
+    max_descent_mps: Limit
+    max_yaw_rate_rps: Limit
+    setpoint_timeout_s: Limit  # ArduPilot GUID_TIMEOUT; inf where not known

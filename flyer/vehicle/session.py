@@ -106,6 +106,8 @@ class VehicleSession:
         )
         # every decoded packet, before any filtering (records, GCS forwarding); must not raise
         self.on_packet: Callable[[MAVLinkMessage, float], None] | None = None
+        # every PARAM_VALUE from the vehicle (flyer.vehicle.params.ParamClient); must not raise
+        self.on_param_value: Callable[[MAVLinkMessage, float], None] | None = None
         self.counters = SessionCounters()
         self._acks: dict[int, asyncio.Future[int]] = {}
         self._seen_texts: set[str] = set()
@@ -259,6 +261,10 @@ class VehicleSession:
             fut = self._acks.get(msg.command)
             if fut is not None and not fut.done() and msg.result != mav.MAV_RESULT_IN_PROGRESS:
                 fut.set_result(msg.result)
+        elif kind == "PARAM_VALUE":
+            if self.on_param_value is not None:
+                self.on_param_value(msg, t_rx_s)
+            return
         elif kind == "STATUSTEXT":
             text = msg.text if isinstance(msg.text, str) else str(msg.text)
             self.counters.statustexts.append(text)
