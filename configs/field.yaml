@@ -32,6 +32,30 @@ vehicle:
   telemetry_timeout_s: 1     # no telemetry for 1 s: platform eases to neutral, fan stops
   auto_takeoff:
     enabled: false           # NEVER in the field: the safety pilot takes off and picks GUIDED
+  # The parameter profile of configs/sim.yaml and configs/sitl.yaml, commented out: CHECK IT
+  # AGAINST YOUR AIRFRAME before you uncomment it, and fly it first in a wide field at height.
+  # Why these values: Appendix A's 40 deg coordinated turn at 12 m/s needs a lateral
+  # acceleration of g tan(40) = 8.2 m/s^2, i.e. a lean of 40 deg; flyer's turn authority
+  # keeps 15 % in reserve, so it asks for 0.85 * g tan(ANGLE_MAX) >= 8.2 (45 deg) and
+  # WPNAV_ACCEL >= 970 cm/s^2. Without the profile flyer still flies within the stock limits
+  # (WPNAV_ACCEL 250: a 12 deg bank, turns of about 45 m radius) and logs which parameter
+  # binds. What a 450-size quad (about 1.5 kg, 10" props) can do: level flight at lean theta
+  # needs a thrust of weight / cos(theta): 1.41 x the weight at 45 deg, 1.31 at 40. A stock
+  # 450 build has a thrust-to-weight of about 2 (check your motor/prop tables), so 45 deg
+  # leaves about 30 % for climbing and control; below 1.7 (a heavy camera, a sagging
+  # battery, a hot day) do not go past ANGLE_MAX 4000. ArduCopter lowers the lean by itself
+  # when the throttle runs out (AC_AttitudeControl get_althold_lean_angle_max), and the
+  # vehicle then brakes in the turn. 13 m/s is within a 450's reach in calm air; in wind the
+  # ground speed swings by the wind speed around each loop.
+  # params:
+  #   WPNAV_SPEED: 1300      # cm/s (stock 1000)
+  #   WPNAV_ACCEL: 1000      # cm/s^2 (stock 250)
+  #   ANGLE_MAX: 4500        # cdeg (stock 3000): see the thrust-to-weight above
+  #   WPNAV_SPEED_UP: 500    # cm/s (stock 250)
+  #   WPNAV_SPEED_DN: 300    # cm/s (stock 150)
+  #   GUID_OPTIONS: 4        # IgnorePilotYaw: the safety pilot's yaw stick no longer overrides
+  #                          # flyer's yaw rate in GUIDED (switch mode to take over)
+  # params_restore: true     # stock values back when flyer exits (the pilot then flies stock)
 
 controller:
   mode: attitude             # the paper's best mode for novices (97 % of waypoints)

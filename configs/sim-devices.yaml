@@ -16,6 +16,14 @@ vehicle:
   link: sim                  # the embedded simulated vehicle
   auto_takeoff:
     enabled: true            # simulation only: flyer sets GUIDED, arms and takes off itself
+  params:                    # the profile of configs/sim.yaml (the reasons are there)
+    WPNAV_SPEED: 1300
+    WPNAV_ACCEL: 1000
+    ANGLE_MAX: 4500
+    WPNAV_SPEED_UP: 500
+    WPNAV_SPEED_DN: 300
+    GUID_OPTIONS: 4
+  params_restore: true
 
 controller:
   mode: attitude             # attitude | angular_velocity

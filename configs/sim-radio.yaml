@@ -24,6 +24,20 @@ vehicle:
     climb_rate_mps: 5        # climb rate to it (m/s)
     ready_timeout_s: 10      # try arming anyway if the vehicle never reports ready (s)
     retry_interval_s: 0.5    # wait between refused arm/takeoff attempts (s)
+  # Parameter profile: set after connect, each verified by its PARAM_VALUE echo, before
+  # flyer arms or steers (docs/config.md). Appendix A's 40 deg coordinated turn at 12 m/s
+  # needs a lateral acceleration of g tan(40) = 8.2 m/s^2; ArduCopter's GUIDED allows
+  # WPNAV_ACCEL (stock 250 cm/s^2) and g tan(ANGLE_MAX) (stock 30 deg: 5.7 m/s^2), and
+  # flyer's turn authority uses 85 % of them (docs/mapping.md). This lets the paper fly:
+  params:
+    WPNAV_SPEED: 1300        # cm/s: above the 12 m/s of controller.speed_mps (stock 1000)
+    WPNAV_ACCEL: 1000        # cm/s^2: 0.85 * 10 >= 8.2 m/s^2 (stock 250; 800 flew SITL's figure-8)
+    ANGLE_MAX: 4500          # cdeg: 0.85 * g tan(45) >= 8.2 m/s^2 (stock 3000)
+    WPNAV_SPEED_UP: 500      # cm/s climb (stock 250)
+    WPNAV_SPEED_DN: 300      # cm/s descent (stock 150)
+    GUID_OPTIONS: 4          # bit 2 IgnorePilotYaw: an RC yaw stick does not replace flyer's yaw rate
+  params_restore: true       # the old values back on exit
+  params_timeout_s: 10       # the profile not set and verified in this long (s): exit 2
 
 controller:
   mode: attitude             # attitude ("Stabilize": hands are the wing) | angular_velocity ("Acro")

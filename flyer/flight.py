@@ -3,26 +3,37 @@
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from array import array
+from dataclasses import dataclass, field
+
+import numpy as np
 
 from flyer.messages import VehicleState
 
 
 @dataclass(slots=True)
 class FlightStats:
-    """Distance and altitude range over the flight after the takeoff."""
+    """Distance and altitude range over the flight after the takeoff; the horizontal
+    speed over the steering phase."""
 
     distance_flown_m: float = 0.0
     min_altitude_m: float = math.inf
     max_altitude_m: float = -math.inf
     _last: tuple[float, float, float] | None = None
     _last_t_s: float = -math.inf
+    # horizontal speed of each new state while steering: 8 bytes a sample, 0.9 MB an hour
+    # at 30 Hz (the percentiles need them all)
+    _speeds_mps: array = field(default_factory=lambda: array("d"))
 
     def update(self, state: VehicleState, flying: bool) -> None:
         """Fold in `state` if it is new; altitudes count only while `flying`."""
         if state.t_s == self._last_t_s:
             return
         self._last_t_s = state.t_s
+        if flying:
+            speed = math.hypot(state.vn_mps, state.ve_mps)
+            if math.isfinite(speed):
+                self._speeds_mps.append(speed)
         pos = (state.north_m, state.east_m, state.down_m)
         if not all(math.isfinite(v) for v in pos):
             return
@@ -36,7 +47,7 @@ class FlightStats:
             self.min_altitude_m = min(self.min_altitude_m, alt)
             self.max_altitude_m = max(self.max_altitude_m, alt)
 
-    def as_dict(self) -> dict[str, float | None]:
+    def as_dict(self) -> dict[str, object]:
         def finite(x: float) -> float | None:
             return round(x, 3) if math.isfinite(x) else None
 
@@ -44,4 +55,14 @@ class FlightStats:
             "distance_flown_m": round(self.distance_flown_m, 3),
             "min_altitude_m": finite(self.min_altitude_m),
             "max_altitude_m": finite(self.max_altitude_m),
+            "speed_mps": self.speed_summary(),
         }
+
+    def speed_summary(self) -> dict[str, float | int | None]:
+        """speed_mps: horizontal speed while steering, {min, p10, median, samples}."""
+        if not self._speeds_mps:
+            return {"min": None, "p10": None, "median": None, "samples": 0}
+        v = np.frombuffer(self._speeds_mps, dtype=np.float64)
+        p10, median = np.percentile(v, [10, 50])
+        return {"min": round(float(v.min()), 3), "p10": round(float(p10), 3),
+                "median": round(float(median), 3), "samples": len(v)}  # fmt: skip

@@ -312,7 +312,7 @@ def _dump(cfg: Config) -> dict[str, Any]:
     return cfg.model_dump(by_alias=True)
 
 
-def test_sim_is_the_defaults_plus_its_two_switches() -> None:
+def test_sim_is_the_defaults_plus_its_switches_and_profile() -> None:
     sim = load_config(REPO / "configs" / "sim.yaml")
     assert sim.vehicle.link == LinkUrl("sim")
     assert sim.vehicle.auto_takeoff.enabled is True
@@ -321,6 +321,11 @@ def test_sim_is_the_defaults_plus_its_two_switches() -> None:
     assert sim.safety.floor_m == 20
     want = _dump(Config())
     want["vehicle"]["auto_takeoff"]["enabled"] = True
+    # the parameter profile that lets the paper's constants fly (docs/config.md)
+    want["vehicle"]["params"] = {"WPNAV_SPEED": 1300.0, "WPNAV_ACCEL": 1000.0,
+                                 "ANGLE_MAX": 4500.0, "WPNAV_SPEED_UP": 500.0,
+                                 "WPNAV_SPEED_DN": 300.0, "GUID_OPTIONS": 4.0}
+    want["vehicle"]["params_restore"] = True
     assert _dump(sim) == want
 
 
@@ -368,7 +373,8 @@ def schema_paths(model: type[BaseModel], prefix: str = "") -> list[str]:
 def _paths_in(data: dict[str, Any], prefix: str = "") -> set[str]:
     paths: set[str] = set()
     for key, value in data.items():
-        if isinstance(value, dict) and value:  # {}: a mapping field left empty (sim.params)
+        # {}: a mapping field left empty (sim.params); vehicle.params: names, not keys
+        if isinstance(value, dict) and value and f"{prefix}{key}" not in ("vehicle.params",):
             paths |= _paths_in(value, f"{prefix}{key}.")
         else:
             paths.add(f"{prefix}{key}")
