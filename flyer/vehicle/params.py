@@ -109,7 +109,12 @@ def encode_value(value: float, param_type: int, bytewise: bool) -> float:
         data = struct.pack(fmt, int(value)).ljust(4, b"\x00")
     except struct.error:
         raise ValueError(f"{value:g} does not fit {type_name(param_type)}") from None
-    return float(struct.unpack("<f", data)[0])
+    wire = float(struct.unpack("<f", data)[0])
+    if struct.pack("<f", wire) != data:
+        # a signalling-NaN bit pattern: a Python float (a double) quiets it, so pymavlink
+        # cannot carry it (int32 -8388607..-4194305 and 2139095041..2143289343)
+        raise ValueError(f"{value:g} cannot travel packed in a float through pymavlink")
+    return wire
 
 
 def same_value(echo: float, wanted: float, param_type: int) -> bool:
@@ -240,7 +245,8 @@ class ParamClient:
             self._send(mav.MAVLink_param_request_read_message(
                 self.target_system, self.target_component, raw, -1))  # fmt: skip
             try:
-                return await asyncio.wait_for(fut, timeout_s)
+                async with asyncio.timeout(timeout_s):  # not wait_for: CPython gh-86296
+                    return await fut
             except TimeoutError:
                 continue
             finally:
@@ -264,7 +270,8 @@ class ParamClient:
                     break
                 received = self.counters.values_received  # quiet for quiet_s: done
                 try:
-                    await asyncio.wait_for(self._listing.wait(), quiet_s)
+                    async with asyncio.timeout(quiet_s):
+                        await self._listing.wait()
                 except TimeoutError:
                     pass
             if 0 <= len(self.values) < self.count:
@@ -314,7 +321,8 @@ class ParamClient:
             while (left_s := end_s - time.monotonic()) > 0:
                 fut = self._wait_for(name)
                 try:
-                    echo = await asyncio.wait_for(fut, left_s)
+                    async with asyncio.timeout(left_s):
+                        echo = await fut
                 except TimeoutError:
                     break
                 finally:

@@ -56,6 +56,7 @@ class VehicleParams:
         self._on_event = on_event
         self.profile = dict(v.params)
         self.ready = asyncio.Event()  # the profile holds and the limits are known
+        self.ready_s = math.nan  # time.monotonic() when it was set
         self.failed = False  # the profile could not be set: flyer must not fly
         self.problems: list[str] = []
         self.config_limits = config_limits(cfg)
@@ -90,12 +91,13 @@ class VehicleParams:
             )
             ok = False
         if ok:
+            self.ready_s = time.monotonic()
             self.ready.set()
             return True
         self.failed = True
         for line in self.problems:
-            log.error("parameter profile", problem=line)
-        log.error("flyer will not arm or steer: the parameter profile does not hold")
+            log.error(line)
+        log.error("the parameter profile does not hold: flyer will not arm or steer")
         self._event("vehicle_params", ok=False, problems=list(self.problems))
         return False
 
@@ -204,8 +206,9 @@ class VehicleParams:
                     f"vehicle.params.{name}: the vehicle has no such parameter (no PARAM_VALUE "
                     f"after {1 + self.client.retries} requests)"
                 )
-        # set what differs (a value it already holds needs no write), all at once
-        todo = {n: v for n, v in self.profile.items() if n in seen}
+        # set what differs (a value it already holds needs no write), all at once; a
+        # profile with an unknown name is not written at all
+        todo = {n: v for n, v in self.profile.items() if n in seen and not problems}
         results = await asyncio.gather(*(
             self._set_if_needed(n, v, seen[n]) for n, v in todo.items()
         ))  # fmt: skip

@@ -356,7 +356,10 @@ class VehicleSession:
             )
             self.endpoint.send(msg)
             try:
-                return await asyncio.wait_for(fut, timeout_s)
+                # not wait_for: on 3.11 it can swallow a cancel that meets the answer
+                # (CPython gh-86296), and the task then never ends
+                async with asyncio.timeout(timeout_s):
+                    return await fut
             except TimeoutError:
                 continue
             finally:

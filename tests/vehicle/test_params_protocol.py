@@ -59,9 +59,22 @@ def test_bytewise_integers_survive_the_wire(param_type, where):
 
 
 @given(st.integers(-(2**31), 2**31 - 1))
-def test_any_int32_round_trips_bytewise(value):
+def test_any_int32_round_trips_bytewise_or_is_refused(value):
     t = mav.MAV_PARAM_TYPE_INT32
-    assert decode_value(encode_value(float(value), t, True), t, True) == value
+    bits = struct.pack("<i", value)
+    (as_uint,) = struct.unpack("<I", bits)
+    snan = (as_uint & 0x7F800000) == 0x7F800000 and not as_uint & 0x00400000 and as_uint & 0x3FFFFF
+    if snan:  # a double cannot hold a float32 signalling NaN: refused, never corrupted
+        with pytest.raises(ValueError, match="cannot travel"):
+            encode_value(float(value), t, True)
+    else:
+        assert decode_value(encode_value(float(value), t, True), t, True) == value
+
+
+@pytest.mark.parametrize("value", [-4194305, -8388607, 2139095041])
+def test_signalling_nan_patterns_are_refused(value):
+    with pytest.raises(ValueError):
+        encode_value(float(value), mav.MAV_PARAM_TYPE_INT32, True)
 
 
 def test_an_integer_type_refuses_what_it_cannot_hold():

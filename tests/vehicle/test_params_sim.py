@@ -1,0 +1,125 @@
+"""The parameter profile and the vehicle's limits against the simulated vehicle over
+loopback: what the vehicle holds, what it received, what the person would get."""
+
+import asyncio
+import math
+
+import structlog
+from pymavlink.dialects.v20 import ardupilotmega as mav
+
+from flyer.daemon import Phase
+from flyer.sim.params import PARAM_DEFS
+
+STOCK = {d.name: float(d.default) for d in PARAM_DEFS}
+PROFILE = {"WPNAV_SPEED": 1300.0, "WPNAV_ACCEL": 1000.0, "ANGLE_MAX": 4500.0,
+           "WPNAV_SPEED_UP": 500.0, "WPNAV_SPEED_DN": 300.0, "GUID_OPTIONS": 4.0}
+TELEMETRY = mav.MAV_CMD_SET_MESSAGE_INTERVAL
+
+
+def _profile(cfg, profile):
+    """`cfg` with vehicle.params replaced (make_config merges mappings)."""
+    return cfg.model_copy(update={"vehicle": cfg.vehicle.model_copy(update={"params": profile})})
+
+
+def _flying_commands(vehicle):
+    """What the vehicle received besides telemetry requests: mode, arm, takeoff."""
+    return [c for c in vehicle.commands if c.command != TELEMETRY]
+
+
+async def test_profile_set_verified_before_arming_and_restored(fly, make_config):
+    cfg = make_config()  # configs/sim.yaml: its profile, params_restore true
+    assert cfg.vehicle.params == PROFILE and cfg.vehicle.params_restore
+    flight = await fly(cfg)
+    vehicle, daemon = flight.vehicle, flight.daemon
+    await flight.until(lambda: daemon.phase == Phase.STEER, 30, "steering")
+    # the vehicle holds the profile while flyer flies
+    assert {n: vehicle.params[n] for n in PROFILE} == PROFILE
+    # nothing but telemetry requests before the profile was verified
+    ready_s = daemon.params.ready_s
+    assert math.isfinite(ready_s)
+    first = _flying_commands(vehicle)[0]
+    assert first.t_rx_s > ready_s
+    summary = await flight.finish()
+    # put back on exit, within the shutdown
+    assert {n: vehicle.params[n] for n in PROFILE} == {n: STOCK[n] for n in PROFILE}
+    vp = summary["vehicle_params"]
+    assert vp["ok"] and not vp["failed"] and vp["problems"] == []
+    assert vp["profile"]["WPNAV_ACCEL"] == {"set": 1000.0, "was": 250.0, "result": "ok"}
+    assert vp["restored"] == dict.fromkeys(PROFILE, "ok")
+    limits = summary["vehicle_limits"]
+    assert limits["max_accel_mps2"] == {"value": 10.0, "source": "WPNAV_ACCEL=1000"}
+    assert limits["max_speed_mps"] == {"value": 13.0, "source": "WPNAV_SPEED=1300"}
+    assert limits["max_lean_rad"]["source"] == "ANGLE_MAX=4500"
+    assert limits["max_yaw_rate_rps"] == {"value": round(math.radians(60), 4),
+                                          "source": "ATC_SLEW_YAW=6000"}
+    assert limits["setpoint_timeout_s"] == {"value": 3.0, "source": "GUID_TIMEOUT=3"}
+    # the paper's constants fit: 40 deg of bank, bound by the controller alone
+    ta = summary["turn_authority"]
+    assert ta["max_bank_deg"] == 40.0 and ta["speed_mps"] == 12.0
+    assert ta["bank_bound_by"] == "config controller.max_bank_deg=40"
+
+
+async def test_limits_read_from_the_vehicle_land_in_vehicle_limits(fly, make_config):
+    # stock ArduCopter but a slower WPNAV_SPEED at power-up, no profile
+    cfg = _profile(make_config(sim={"params": {"WPNAV_SPEED": 1100}}), {})
+    with structlog.testing.capture_logs() as logs:
+        flight = await fly(cfg)
+        d = flight.daemon
+        await flight.until(lambda: d.params is not None and d.params.ready.is_set(), 15, "limits")
+        summary = await flight.finish()
+    limits = summary["vehicle_limits"]
+    assert limits["max_speed_mps"] == {"value": 11.0, "source": "WPNAV_SPEED=1100"}
+    assert limits["max_accel_mps2"] == {"value": 2.5, "source": "WPNAV_ACCEL=250"}
+    assert limits["max_lean_rad"] == {"value": round(math.radians(30), 4),
+                                      "source": "ANGLE_MAX=3000"}
+    assert limits["max_climb_mps"] == {"value": 2.5, "source": "WPNAV_SPEED_UP=250"}
+    assert limits["max_descent_mps"] == {"value": 1.5, "source": "WPNAV_SPEED_DN=150"}
+    # the bound that binds, once each, naming the value that lifts it
+    ta = summary["turn_authority"]
+    assert ta["speed_mps"] == 11.0 and ta["bank_bound_by"] == "WPNAV_ACCEL=250"
+    lines = [e["event"] for e in logs if e["event"].startswith("turn authority:")]
+    accel = [line for line in lines if "WPNAV_ACCEL=250" in line]
+    assert len(accel) == 1 and "WPNAV_ACCEL >= 969 would lift it" in accel[0]
+    assert len([e for e in logs if e["event"] == "vehicle limits"]) == 1
+    # and in the flight folder: the events log
+    events = (flight.daemon.recorder.folder / "events.jsonl").read_text()
+    assert '"vehicle_limits"' in events and '"WPNAV_SPEED=1100"' in events
+
+
+async def _fails(fly, make_config, profile):
+    cfg = _profile(make_config(), profile)
+    with structlog.testing.capture_logs() as logs:
+        flight = await fly(cfg)
+        # the daemon ends by itself: the profile does not hold
+        await asyncio.wait_for(asyncio.shield(flight.task), 15)
+        summary = flight.task.result()
+    vehicle = flight.vehicle
+    assert summary["vehicle_params"]["failed"] is True
+    assert _flying_commands(vehicle) == []  # no GUIDED, no arming, no takeoff
+    assert not vehicle.truth().armed
+    assert flight.daemon.phase != Phase.STEER
+    errors = [e["event"] for e in logs if e["log_level"] == "error"]
+    return summary, errors, vehicle
+
+
+async def test_a_refused_value_is_one_line_and_no_arming(fly, make_config):
+    # DISARM_DELAY is an int8 in ArduCopter: 500 is stored as 127 and echoed so
+    summary, errors, _ = await _fails(fly, make_config, {"DISARM_DELAY": 500})
+    line = "vehicle.params.DISARM_DELAY: the vehicle refused 500 (it holds 127)"
+    assert errors.count(line) == 1
+    assert [e for e in errors if e.startswith("vehicle.params")] == [line]
+    assert summary["vehicle_params"]["problems"] == [line]
+
+
+async def test_an_unknown_name_is_one_line_and_no_arming(fly, make_config):
+    summary, errors, vehicle = await _fails(
+        fly, make_config, {"WPNAV_ACCEL": 800, "WPNAV_ACCELL": 800})
+    line = ("vehicle.params.WPNAV_ACCELL: the vehicle has no such parameter "
+            "(no PARAM_VALUE after 3 requests)")
+    assert [e for e in errors if e.startswith("vehicle.params")] == [line]
+    # a profile with an unknown name is not written at all
+    profile = summary["vehicle_params"]["profile"]
+    assert profile["WPNAV_ACCELL"]["result"] == "not tried"
+    assert profile["WPNAV_ACCEL"] == {"set": 800.0, "was": 250.0, "result": "not tried"}
+    assert vehicle.params["WPNAV_ACCEL"] == 250.0 and vehicle.params.sets == 0
+    assert summary["vehicle_params"]["restored"] == {}
