@@ -123,3 +123,26 @@ async def test_an_unknown_name_is_one_line_and_no_arming(fly, make_config):
     assert profile["WPNAV_ACCEL"] == {"set": 800.0, "was": 250.0, "result": "not tried"}
     assert vehicle.params["WPNAV_ACCEL"] == 250.0 and vehicle.params.sets == 0
     assert summary["vehicle_params"]["restored"] == {}
+
+
+async def test_limits_read_again_after_a_reboot(fly, make_config):
+    cfg = make_config()
+    with structlog.testing.capture_logs() as logs:
+        flight = await fly(cfg)
+        vehicle, daemon = flight.vehicle, flight.daemon
+        await flight.until(lambda: daemon.params is not None and daemon.params.ready.is_set(),
+                           15, "profile")
+        assert daemon.params.vehicle_limits.max_yaw_rate_rps.source == "ATC_SLEW_YAW=6000"
+        vehicle.reboot(down_s=4.0)
+        vehicle.params.set("ATC_SLEW_YAW", 3000)  # changed while it was down
+        vehicle.params.set("WPNAV_ACCEL", 250)  # and the profile lost one value
+        await flight.until(
+            lambda: daemon.params.vehicle_limits.max_yaw_rate_rps.source == "ATC_SLEW_YAW=3000",
+            15, "limits read again")
+        await flight.until(lambda: vehicle.params["WPNAV_ACCEL"] == 1000.0, 5, "profile again")
+        summary = await flight.finish()
+    assert summary["vehicle_limits"]["max_accel_mps2"]["source"] == "WPNAV_ACCEL=1000"
+    assert summary["vehicle_params"]["ok"]
+    # restored to what it held before flyer first set it, not to the reboot's value
+    assert vehicle.params["WPNAV_ACCEL"] == 250.0 and vehicle.params["WPNAV_SPEED"] == 1000.0
+    assert len([e for e in logs if e["event"] == "vehicle limits"]) == 2  # changed: said again
