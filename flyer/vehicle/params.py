@@ -35,6 +35,11 @@ log = structlog.get_logger("flyer.params")
 NAME_MAX = 16  # MAVLink param_id: char[16]
 FLOAT32_MAX = 3.4028234663852886e38
 MAX_REASK = 200  # indices asked again one by one after a PARAM_REQUEST_LIST
+# On a lossy link a parameter the vehicle has can lose all its tries and pass for unknown.
+# The tries grow with the loss measured on the names that did answer, so that this stays
+# below MISS_CHANCE (3 tries at 10 % loss, 25 at a round trip's 75 %), up to MAX_TRIES.
+MISS_CHANCE = 1e-3
+MAX_TRIES = 30
 
 # struct formats of the integer MAV_PARAM_TYPEs that fit the 4 bytes of a float (bytewise
 # encoding); the 64-bit types do not fit in PARAM_VALUE at all.
@@ -177,8 +182,9 @@ class ParamClient:
         target_component: int,
         *,
         bytewise: bool = False,
-        timeout_s: float = 1.0,
+        timeout_s: float = 0.5,  # per try: a SiK radio's round trip is 0.1-0.3 s
         retries: int = 2,
+        link_loss: Callable[[], float | None] | None = None,  # the link's loss share, 0..1
     ) -> None:
         self._send = send
         self.target_system = target_system
@@ -186,11 +192,42 @@ class ParamClient:
         self.bytewise = bytewise
         self.timeout_s = timeout_s
         self.retries = retries
+        self._link_loss = link_loss
         self.values: dict[str, ParamValue] = {}  # the newest of each name seen
         self.count = -1  # the vehicle's parameter count, once a PARAM_VALUE said it
         self.counters = ParamCounters()
         self._waiters: dict[str, list[asyncio.Future[ParamValue]]] = {}
         self._listing: asyncio.Event | None = None
+        self._exchanges: dict[str, list[int]] = {}  # name -> [tries sent, tries answered]
+
+    def tries_for(self, retries: int | None = None) -> int:
+        """How many tries a request gets: the caller's, else 1 + retries, more on a link
+        that loses answers (measured over the names that answered at least once)."""
+        base = 1 + (self.retries if retries is None else retries)
+        if retries is not None:
+            return base
+        sent = answered = 0
+        for s, a in self._exchanges.values():
+            if a > 0:
+                sent, answered = sent + s, answered + a
+        lost = 1.0 - answered / sent if sent >= 5 else 0.0
+        # the link's own loss (the vehicle's sequence gaps), taken both ways
+        share = self._link_loss() if self._link_loss is not None else None
+        if share is not None and math.isfinite(share):
+            lost = max(lost, 1.0 - (1.0 - min(max(share, 0.0), 0.99)) ** 2)
+        if lost <= 0.1:
+            return base
+        lost = min(lost, 0.99)
+        return min(MAX_TRIES, max(base, math.ceil(math.log(MISS_CHANCE) / math.log(lost))))
+
+    def tries_sent(self, name: str) -> int:
+        """Requests (reads and sets) sent for `name` so far."""
+        return self._exchanges.get(name, [0, 0])[0]
+
+    def _count(self, name: str, answered: bool) -> None:
+        ex = self._exchanges.setdefault(name, [0, 0])
+        ex[0] += 1
+        ex[1] += answered
 
     # ---------------------------------------------------------------- receive
     def on_param_value(self, msg: mav.MAVLink_message, t_rx_s: float) -> None:
@@ -237,17 +274,21 @@ class ParamClient:
         """PARAM_REQUEST_READ by name; the PARAM_VALUE, or None after every retry."""
         raw = encode_name(name)
         timeout_s = self.timeout_s if timeout_s is None else timeout_s
-        tries = 1 + (self.retries if retries is None else retries)
-        for attempt in range(tries):
+        attempt = 0
+        while attempt < self.tries_for(retries):
             fut = self._wait_for(name)
             self.counters.requests_sent += 1
             self.counters.retries += attempt > 0
+            attempt += 1
             self._send(mav.MAVLink_param_request_read_message(
                 self.target_system, self.target_component, raw, -1))  # fmt: skip
             try:
                 async with asyncio.timeout(timeout_s):  # not wait_for: CPython gh-86296
-                    return await fut
+                    pv = await fut
+                self._count(name, True)
+                return pv
             except TimeoutError:
+                self._count(name, False)
                 continue
             finally:
                 self._forget(name, fut)
@@ -310,26 +351,27 @@ class ParamClient:
         except ValueError as exc:
             return SetResult(name, value, SetOutcome.INVALID, detail=str(exc))
         timeout_s = self.timeout_s if timeout_s is None else timeout_s
-        tries = 1 + (self.retries if retries is None else retries)
         echo: ParamValue | None = None
-        for attempt in range(tries):
+        attempt = 0
+        while attempt < self.tries_for(retries):
             self.counters.sets_sent += 1
             self.counters.retries += attempt > 0
+            attempt += 1
             self._send(mav.MAVLink_param_set_message(
                 self.target_system, self.target_component, raw, wire, param_type))  # fmt: skip
-            end_s = time.monotonic() + timeout_s
-            while (left_s := end_s - time.monotonic()) > 0:
-                fut = self._wait_for(name)
-                try:
-                    async with asyncio.timeout(left_s):
-                        echo = await fut
-                except TimeoutError:
-                    break
-                finally:
-                    self._forget(name, fut)
-                if same_value(echo.value, value, echo.param_type):
-                    return SetResult(name, value, SetOutcome.OK, echo.value, attempt + 1)
-                break  # another value: try again (it may have been an older message)
+            fut = self._wait_for(name)
+            try:
+                async with asyncio.timeout(timeout_s):
+                    echo = await fut
+            except TimeoutError:
+                self._count(name, False)
+                continue
+            finally:
+                self._forget(name, fut)
+            self._count(name, True)
+            if same_value(echo.value, value, echo.param_type):
+                return SetResult(name, value, SetOutcome.OK, echo.value, attempt)
+            # another value: try again (it may have been an older message in flight)
         if echo is not None:
-            return SetResult(name, value, SetOutcome.REFUSED, echo.value, tries)
-        return SetResult(name, value, SetOutcome.NO_ANSWER, tries=tries)
+            return SetResult(name, value, SetOutcome.REFUSED, echo.value, attempt)
+        return SetResult(name, value, SetOutcome.NO_ANSWER, tries=attempt)

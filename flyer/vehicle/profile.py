@@ -31,7 +31,6 @@ from flyer.vehicle.session import VehicleSession
 
 log = structlog.get_logger("flyer.params")
 
-LIMIT_READ_TIMEOUT_S = 0.5  # per try (3 tries) for a limit; a SiK round trip is 0.1-0.3 s
 REBOOT_GAP_S = 3.0  # no vehicle heartbeat this long, then one again: it rebooted
 
 
@@ -48,9 +47,13 @@ class VehicleParams:
         self.session = session
         self.cfg = cfg
         v = cfg.vehicle
+        def link_loss() -> float | None:
+            pct = session.latency.vehicle_loss_pct()
+            return pct / 100.0 if pct is not None else None
+
         self.client = ParamClient(
             session.endpoint.send, v.target_system, v.target_component,
-            bytewise=v.autopilot == "px4",
+            bytewise=v.autopilot == "px4", link_loss=link_loss,
         )  # fmt: skip
         session.on_param_value = self.client.on_param_value
         self._on_event = on_event
@@ -191,9 +194,10 @@ class VehicleParams:
     async def _apply(self, *, first: bool) -> bool:
         limit_names = [p for p, _ in limit_params(self.cfg.vehicle.autopilot).values()]
         names = list(dict.fromkeys([*limit_names, *self.profile]))
-        # a limit the vehicle lacks must not hold the flight up long: shorter tries
+        # a limit that is not in the profile gets its 3 tries only: one the vehicle lacks
+        # (or loses on a bad link) falls back to the config's, it does not hold the flight
         answers = await asyncio.gather(*(
-            self.client.read(n, timeout_s=LIMIT_READ_TIMEOUT_S if n not in self.profile else None)
+            self.client.read(n, retries=None if n in self.profile else self.client.retries)
             for n in names
         ))  # fmt: skip
         seen = {n: a for n, a in zip(names, answers, strict=True) if a is not None}
@@ -204,7 +208,7 @@ class VehicleParams:
             if name not in seen:
                 problems.append(
                     f"vehicle.params.{name}: the vehicle has no such parameter (no PARAM_VALUE "
-                    f"after {1 + self.client.retries} requests)"
+                    f"after {self.client.tries_sent(name)} requests)"
                 )
         # set what differs (a value it already holds needs no write), all at once; a
         # profile with an unknown name is not written at all

@@ -234,3 +234,41 @@ def test_hostile_param_values_are_counted_not_raised():
     weird._header = mav.MAVLink_header(weird.id, srcSystem=1, srcComponent=1)
     c.on_param_value(weird, 0.0)
     assert c.counters.rejected == 2 and c.values == {}
+
+
+class LossyVehicle(FakeVehicle):
+    """Loses each request or answer with probability `loss` (seeded)."""
+
+    def __init__(self, params, loss, seed=1):
+        super().__init__(params)
+        import random
+
+        self.rng = random.Random(seed)
+        self.loss = loss
+
+    def send(self, msg):
+        self.received.append(msg)
+        if self.rng.random() >= self.loss:
+            asyncio.get_running_loop().call_soon(self._answer, msg)
+        return True
+
+    def _deliver(self, msg):
+        if self.rng.random() >= self.loss:
+            super()._deliver(msg)
+
+
+async def test_a_lossy_link_gets_more_tries_not_false_unknowns():
+    names = {f"PARAM_{i}": float(i) for i in range(12)}
+    v = LossyVehicle(names, loss=0.5)  # a round trip succeeds 1 time in 4
+    c = ParamClient(v.send, 1, 1, timeout_s=0.02, link_loss=lambda: 0.5)
+    v.client = c
+    assert c.tries_for() == 25  # 0.75 ** 25 < 1e-3 < 0.75 ** 24
+    got = await asyncio.gather(*(c.read(n) for n in names))
+    assert all(p is not None for p in got)  # 3 tries each would miss about 5 of the 12
+    assert c.counters.retries > 12
+    # a clean link: 3 tries, and the unknown name is said after them
+    clean = FakeVehicle(names)
+    c2 = _client(clean, link_loss=lambda: 0.0)
+    await asyncio.gather(*(c2.read(n) for n in names))
+    assert c2.tries_for() == 3
+    assert await c2.read("NOT_THERE") is None and c2.tries_sent("NOT_THERE") == 3
