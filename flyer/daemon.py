@@ -232,6 +232,8 @@ class Daemon:
             # zero-velocity setpoints (this tick's, never a stale one).
             self._stopping = True
             await asyncio.sleep(STOP_SETPOINTS / self.cfg.vehicle.rate_hz + 0.01)
+        if self.params is not None:  # old parameter values back while the link (and an
+            await self.params.restore(PARAMS_RESTORE_S)  # embedded vehicle) still run
         raise _Stop
 
     async def _start_vehicle_link(self, tg: asyncio.TaskGroup) -> LinkUrl:
@@ -266,7 +268,7 @@ class Daemon:
         try:
             async with asyncio.timeout(SHUTDOWN_TIMEOUT_S):
                 restore = None
-                if self.params is not None:  # old parameter values back, in parallel
+                if self.params is not None:  # not restored yet (a task failed): in parallel
                     restore = asyncio.create_task(self.params.restore(PARAMS_RESTORE_S))
                 if self.phase in (Phase.STEER, Phase.CLIMB, Phase.HOLD):
                     # Not a graceful stop (a task failed): send the zeros from here.

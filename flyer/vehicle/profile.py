@@ -127,8 +127,8 @@ class VehicleParams:
     async def restore(self, timeout_s: float) -> None:
         """vehicle.params_restore: the old values back, all at once, one try within
         `timeout_s` (part of the shutdown's budget)."""
-        if not self.cfg.vehicle.params_restore:
-            return
+        if not self.cfg.vehicle.params_restore or self.restored is not None:
+            return  # off, or done already (the graceful stop, then the shutdown)
         todo = {
             name: self.old[name]
             for name, r in self.results.items()
