@@ -35,6 +35,7 @@ log = structlog.get_logger("flyer.params")
 NAME_MAX = 16  # MAVLink param_id: char[16]
 FLOAT32_MAX = 3.4028234663852886e38
 MAX_REASK = 200  # indices asked again one by one after a PARAM_REQUEST_LIST
+MAX_VALUES = 4096  # names kept (ArduCopter has about 1300, PX4 about 1500): a flood is bounded
 # On a lossy link a parameter the vehicle has can lose all its tries and pass for unknown.
 # The tries grow with the loss measured on the names that did answer, so that this stays
 # below MISS_CHANCE (3 tries at 10 % loss, 25 at a round trip's 75 %), up to MAX_TRIES.
@@ -247,7 +248,10 @@ class ParamClient:
             return
         pv = ParamValue(name, value, param_type, index, count, t_rx_s)
         self.counters.values_received += 1
-        self.values[name] = pv
+        if name in self.values or len(self.values) < MAX_VALUES:
+            self.values[name] = pv
+        else:
+            self.counters.rejected += 1  # kept no more; whoever waits for it still hears it
         self.count = count
         for fut in self._waiters.pop(name, ()):
             if not fut.done():

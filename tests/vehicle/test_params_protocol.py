@@ -272,3 +272,13 @@ async def test_a_lossy_link_gets_more_tries_not_false_unknowns():
     await asyncio.gather(*(c2.read(n) for n in names))
     assert c2.tries_for() == 3
     assert await c2.read("NOT_THERE") is None and c2.tries_sent("NOT_THERE") == 3
+
+
+def test_a_flood_of_names_is_bounded():
+    from flyer.vehicle import params as p
+
+    c = ParamClient(lambda m: True, 1, 0)
+    for i in range(p.MAX_VALUES + 100):
+        msg = mav.MAVLink_param_value_message(f"N{i}".encode(), 1.0, 9, 65535, i)
+        c.on_param_value(_wire(msg), 0.0)
+    assert len(c.values) == p.MAX_VALUES and c.counters.rejected == 100
