@@ -7,18 +7,21 @@ the shell around it: one `MavlinkEndpoint`, a physics tick on absolute deadlines
 monotonic clock, telemetry streamed from that tick, and Copter's rules for modes,
 arming, takeoff and GUIDED setpoints, as ArduCopter 4.x applies them:
 
-- the estimator is not ready for `SimConfig.ekf_ready_s` after boot: arming is refused
-  with MAV_RESULT_FAILED and a "PreArm: ..." STATUSTEXT (every time);
-- for `SimConfig.takeoff_refuse_s` after arming, MAV_CMD_NAV_TAKEOFF is refused with
-  MAV_RESULT_FAILED and no text (what a real autopilot does while its motors spool up);
-- armed on the ground and not taking off for `auto_disarm_s` (DISARM_DELAY, 10 s) it
-  disarms by itself;
-- SET_POSITION_TARGET_LOCAL_NED only in GUIDED; BODY frames rotate vx, vy by yaw only;
-  an unsupported frame, a bad type_mask or a non-finite value stops the vehicle; no
-  setpoint for `guid_timeout_s` (GUID_TIMEOUT, 3 s) in velocity control stops it; a
-  setpoint while armed and still on the ground in GUIDED switches to velocity control,
-  which keeps a landed vehicle on the ground: a takeoff in its spool-up is aborted
-  (counted in `takeoff_aborted_by_setpoint`).
+- arming: refused with "Arm: ..." texts while the estimator is not ready
+  (`SimConfig.ekf_ready_s`), the GCS failsafe is on or the mode is not armable;
+  "PreArm: ..." every 30 s otherwise; NAV_TAKEOFF accepted right after arming, lift-off
+  after the motor wait (ARMING_DELAY_S + MOT_SPOOL_TIME + TAKEOFF_RAMP_S);
+- the land detector: landed 1 s after touchdown; DISARM_DELAY after that;
+- SET_POSITION_TARGET_LOCAL_NED in GUIDED and the modes built on it; BODY frames rotate
+  vx, vy by yaw only; an unsupported frame, a bad type_mask or a non-finite value stops
+  the vehicle; no setpoint for GUID_TIMEOUT in velocity control stops it; a setpoint while
+  armed and still on the ground switches to velocity control, which keeps a landed vehicle
+  on the ground: a takeoff waiting for its motors is aborted (`takeoff_aborted_by_setpoint`);
+- the parameters (flyer/sim/params.py) drive the rest: GUIDED's control
+  (flyer/sim/guided.py via QuadDynamics), the streams (flyer/sim/streams.py), the GCS
+  failsafe (flyer/sim/failsafe.py); the messages are built in flyer/sim/telemetry.py.
+
+docs/simulation.md lists every rule with the ArduPilot file it follows.
 
 Everything received is hostile: undecodable bytes are counted by the endpoint
 (`link_stats.bad_packets`), a message the handlers cannot use is counted in `rejected`;
@@ -32,8 +35,6 @@ import math
 import time
 from collections import Counter, deque
 from collections.abc import Callable, Mapping
-from dataclasses import dataclass
-from enum import IntEnum
 from typing import Any
 
 import structlog
@@ -43,12 +44,32 @@ from flyer.config import SimConfig
 from flyer.link.mavlink import LinkStats, MavlinkEndpoint, MAVLinkMessage
 from flyer.link.url import LinkUrl
 from flyer.sim.dynamics import Guidance, QuadDynamics, QuadState
+from flyer.sim.failsafe import GcsFailsafe
+from flyer.sim.guided import GuidedLimits
+from flyer.sim.modes import (
+    _AUTOPILOT_ONLY_MODES,
+    _NAV_MODES,
+    ARMABLE_MODES,
+    GUIDED_LIKE_MODES,
+    CopterMode,
+)
 from flyer.sim.params import ParamProtocol, ParamStore
+from flyer.sim.records import (
+    CommandRecord,
+    GimbalRecord,
+    SetpointRecord,
+    StatusTextRecord,
+    TruthSample,
+)
+from flyer.sim.streams import TelemetryStreams
+from flyer.sim.telemetry import (
+    EKF_HEALTHY_FLAGS,
+    TelemetryMixin,
+    _clamp_int,
+    _finite,
+)
 
 log = structlog.get_logger("flyer.sim")
-
-# ArduPilot's LATLON_TO_M: metres per 1e-7 degree of latitude (flat earth about home).
-_LATLON_TO_M = 0.011131884502145034
 
 FORCE_ARM_MAGIC = 2989.0  # param2 of MAV_CMD_COMPONENT_ARM_DISARM: arm without checks
 FORCE_DISARM_MAGIC = 21196.0  # param2: disarm even in the air
@@ -76,210 +97,21 @@ _RELATIVE_POSITION_FRAMES = frozenset(
     }
 )
 
-EKF_HEALTHY_FLAGS = (
-    mavlink2.EKF_ATTITUDE
-    | mavlink2.EKF_VELOCITY_HORIZ
-    | mavlink2.EKF_VELOCITY_VERT
-    | mavlink2.EKF_POS_HORIZ_REL
-    | mavlink2.EKF_POS_HORIZ_ABS
-    | mavlink2.EKF_POS_VERT_ABS
-    | mavlink2.EKF_PRED_POS_HORIZ_REL
-    | mavlink2.EKF_PRED_POS_HORIZ_ABS
-)  # 831: what a healthy ArduPilot EKF3 reports without a rangefinder
 
-_SENSORS = (
-    mavlink2.MAV_SYS_STATUS_SENSOR_3D_GYRO
-    | mavlink2.MAV_SYS_STATUS_SENSOR_3D_ACCEL
-    | mavlink2.MAV_SYS_STATUS_SENSOR_3D_MAG
-    | mavlink2.MAV_SYS_STATUS_SENSOR_ABSOLUTE_PRESSURE
-    | mavlink2.MAV_SYS_STATUS_SENSOR_GPS
-    | mavlink2.MAV_SYS_STATUS_SENSOR_ANGULAR_RATE_CONTROL
-    | mavlink2.MAV_SYS_STATUS_SENSOR_ATTITUDE_STABILIZATION
-    | mavlink2.MAV_SYS_STATUS_SENSOR_YAW_POSITION
-    | mavlink2.MAV_SYS_STATUS_SENSOR_Z_ALTITUDE_CONTROL
-    | mavlink2.MAV_SYS_STATUS_SENSOR_XY_POSITION_CONTROL
-    | mavlink2.MAV_SYS_STATUS_SENSOR_MOTOR_OUTPUTS
-    | mavlink2.MAV_SYS_STATUS_SENSOR_RC_RECEIVER
-    | mavlink2.MAV_SYS_STATUS_AHRS
-    | mavlink2.MAV_SYS_STATUS_LOGGING
-    | mavlink2.MAV_SYS_STATUS_SENSOR_BATTERY
-    | mavlink2.MAV_SYS_STATUS_PREARM_CHECK
-)
+# ArduCopter/config.h ARMING_DELAY_SEC: armed motors wait this long before they spin up;
+# then MOT_SPOOL_TIME, then the takeoff's throttle ramp (ArduCopter/takeoff.cpp) until the
+# thrust lifts it: 3.3 s on the ground after arming in ArduPilot's SITL.
+ARMING_DELAY_S = 2.0
+TAKEOFF_RAMP_S = 0.8
+# ArduCopter/land_detector.cpp LAND_DETECTOR_TRIGGER_SEC: on the ground this long = landed.
+LAND_DETECTOR_TRIGGER_S = 1.0
+# libraries/AP_Arming/AP_Arming.cpp PREARM_DISPLAY_PERIOD: failing pre-arm checks are said
+# this often while disarmed.
+PREARM_DISPLAY_PERIOD_S = 30.0
+GUID_OPTION_IGNORE_PILOT_YAW = 4  # ModeGuided::Option::IgnorePilotYaw (1 << 2)
 
 
-class CopterMode(IntEnum):
-    """ArduCopter's custom_mode numbers (the subset this vehicle flies)."""
-
-    STABILIZE = 0
-    ACRO = 1
-    ALT_HOLD = 2
-    AUTO = 3
-    GUIDED = 4
-    LOITER = 5
-    RTL = 6
-    LAND = 9
-    POSHOLD = 16
-    BRAKE = 17
-
-
-ARMABLE_MODES = frozenset(
-    {
-        CopterMode.STABILIZE,
-        CopterMode.ACRO,
-        CopterMode.ALT_HOLD,
-        CopterMode.GUIDED,
-        CopterMode.LOITER,
-        CopterMode.POSHOLD,
-    }
-)
-# Modes that set MAV_MODE_FLAG_GUIDED_ENABLED and need a position estimate once armed.
-_NAV_MODES = frozenset(
-    {
-        CopterMode.AUTO,
-        CopterMode.GUIDED,
-        CopterMode.LOITER,
-        CopterMode.RTL,
-        CopterMode.POSHOLD,
-        CopterMode.BRAKE,
-    }
-)
-
-# Telemetry the vehicle streams before anyone asks (Hz), by MAVLink message id.
-DEFAULT_RATES_HZ: Mapping[int, float] = {
-    mavlink2.MAVLINK_MSG_ID_HEARTBEAT: 1.0,
-    mavlink2.MAVLINK_MSG_ID_ATTITUDE: 4.0,
-    mavlink2.MAVLINK_MSG_ID_LOCAL_POSITION_NED: 4.0,
-    mavlink2.MAVLINK_MSG_ID_GLOBAL_POSITION_INT: 4.0,
-    mavlink2.MAVLINK_MSG_ID_VFR_HUD: 4.0,
-    mavlink2.MAVLINK_MSG_ID_SYS_STATUS: 1.0,
-    mavlink2.MAVLINK_MSG_ID_EKF_STATUS_REPORT: 1.0,
-    mavlink2.MAVLINK_MSG_ID_EXTENDED_SYS_STATE: 2.0,
-}
-
-# REQUEST_DATA_STREAM groups, as ArduPilot files these messages.
-DATA_STREAM_GROUPS: Mapping[int, tuple[int, ...]] = {
-    mavlink2.MAV_DATA_STREAM_EXTENDED_STATUS: (
-        mavlink2.MAVLINK_MSG_ID_SYS_STATUS,
-        mavlink2.MAVLINK_MSG_ID_GPS_RAW_INT,
-        mavlink2.MAVLINK_MSG_ID_EXTENDED_SYS_STATE,
-    ),
-    mavlink2.MAV_DATA_STREAM_POSITION: (
-        mavlink2.MAVLINK_MSG_ID_GLOBAL_POSITION_INT,
-        mavlink2.MAVLINK_MSG_ID_LOCAL_POSITION_NED,
-    ),
-    mavlink2.MAV_DATA_STREAM_EXTRA1: (mavlink2.MAVLINK_MSG_ID_ATTITUDE,),
-    mavlink2.MAV_DATA_STREAM_EXTRA2: (mavlink2.MAVLINK_MSG_ID_VFR_HUD,),
-    mavlink2.MAV_DATA_STREAM_EXTRA3: (mavlink2.MAVLINK_MSG_ID_EKF_STATUS_REPORT,),
-}
-
-
-# ------------------------------------------------------------------ records
-@dataclass(frozen=True, slots=True)
-class SetpointRecord:
-    """One SET_POSITION_TARGET_LOCAL_NED as received, and what the vehicle made of it.
-
-    `obeyed`: taken as the GUIDED target (on the ground that target cannot move the
-    vehicle). `outcome`: ok | on_ground | takeoff_aborted | takeoff_interrupted |
-    not_guided | bad_frame | bad_type_mask | non_finite | wrong_target.
-    """
-
-    t_rx_s: float  # monotonic receive time
-    frame: int
-    type_mask: int
-    vx_mps: float
-    vy_mps: float
-    vz_mps: float  # down positive, in every accepted frame
-    yaw_rate_rps: float
-    x_m: float
-    y_m: float
-    z_m: float
-    yaw_rad: float
-    custom_mode: int  # the vehicle's mode when it arrived
-    obeyed: bool
-    outcome: str
-    altitude_m: float = math.nan  # where the vehicle really was when it arrived
-
-
-@dataclass(frozen=True, slots=True)
-class CommandRecord:
-    """A command received (COMMAND_LONG, COMMAND_INT or SET_MODE) and the result sent."""
-
-    t_rx_s: float
-    via: str  # "COMMAND_LONG" | "COMMAND_INT" | "SET_MODE"
-    command: int  # MAV_CMD_*; 11 (the SET_MODE message id) for SET_MODE, as ArduPilot acks it
-    params: tuple[float, ...]  # param1..param7; COMMAND_INT: param1..4, x, y, z
-    result: int  # MAV_RESULT_*
-    source_system: int
-    source_component: int
-
-
-@dataclass(frozen=True, slots=True)
-class GimbalRecord:
-    """A gimbal command received. NaN where the command does not carry the value."""
-
-    t_rx_s: float
-    via: str  # "GIMBAL_MANAGER_SET_PITCHYAW" | "DO_GIMBAL_MANAGER_PITCHYAW" |
-    #           "DO_MOUNT_CONTROL" | "MOUNT_CONTROL"
-    pitch_rad: float
-    roll_rad: float
-    yaw_rad: float
-    pitch_rate_rps: float
-    yaw_rate_rps: float
-    flags: int  # GIMBAL_MANAGER_FLAGS; 0 for the mount paths
-    mount_mode: int  # MAV_MOUNT_MODE for DO_MOUNT_CONTROL, else -1
-
-
-@dataclass(frozen=True, slots=True)
-class StatusTextRecord:
-    """A STATUSTEXT the vehicle sent (or would have, if the link was paused)."""
-
-    t_s: float
-    severity: int
-    text: str
-
-
-@dataclass(frozen=True, slots=True)
-class TruthSample:
-    """Where the simulated vehicle really is (NED about home, down positive)."""
-
-    t_s: float
-    north_m: float
-    east_m: float
-    down_m: float
-    altitude_m: float
-    vn_mps: float
-    ve_mps: float
-    vd_mps: float
-    roll_rad: float
-    pitch_rad: float
-    yaw_rad: float
-    yaw_rate_rps: float
-    armed: bool
-    landed: bool
-    custom_mode: int
-    distance_m: float  # path length flown since start
-
-
-def _finite(*values: float) -> bool:
-    return all(math.isfinite(v) for v in values)
-
-
-def _clamp_int(value: float, low: int, high: int) -> int:
-    if not math.isfinite(value):
-        return 0
-    return max(low, min(high, round(value)))
-
-
-def _i16(value: float) -> int:
-    return _clamp_int(value, -32768, 32767)
-
-
-def _cdeg_360(angle_rad: float) -> int:
-    """Heading in centidegrees, 0..35999."""
-    return _clamp_int(math.degrees(angle_rad) * 100.0, -10**9, 10**9) % 36000
-
-
-class SimVehicle:
+class SimVehicle(TelemetryMixin):
     """A simulated ArduCopter on `link_url` (listen with udpin/tcpin, or udpout/tcp to a GCS).
 
     `await run()` until cancelled; `ready` is set (and `local_port` valid) once the
@@ -297,7 +129,7 @@ class SimVehicle:
         params: Mapping[str, float] | None = None,
         auto_disarm_s: float | None = None,
         guid_timeout_s: float | None = None,
-        spool_up_s: float = 0.25,
+        spool_up_s: float | None = None,
         max_horizontal_mps: float = 20.0,
         max_climb_mps: float = 6.0,
         max_descent_mps: float = 5.0,
@@ -307,6 +139,7 @@ class SimVehicle:
         land_speed_high_mps: float | None = None,
         reboot_s: float = 3.0,
         telemetry_rates_hz: Mapping[int, float] | None = None,
+        cap_speed: bool = False,
         track_hz: float = 10.0,
         record_maxlen: int = 100_000,
         name: str = "sim-vehicle",
@@ -337,8 +170,10 @@ class SimVehicle:
         self._auto_disarm_override_s = auto_disarm_s
         self.reboot_s = reboot_s
         self._dt_s = 1.0 / physics_hz
-        rates = DEFAULT_RATES_HZ if telemetry_rates_hz is None else telemetry_rates_hz
-        self._default_rates_hz = dict(rates)
+        self.streams = TelemetryStreams(self.params, port=0, overrides_hz=telemetry_rates_hz)
+        self.failsafe = GcsFailsafe(self.params)
+        # None: ArduCopter's timing (ARMING_DELAY_S, MOT_SPOOL_TIME, TAKEOFF_RAMP_S)
+        self._spool_up_override_s = spool_up_s
         self._track_period_s = 1.0 / track_hz if track_hz > 0 else math.inf
 
         self._dyn = QuadDynamics(
@@ -348,11 +183,22 @@ class SimVehicle:
             max_horizontal_mps=max_horizontal_mps,
             max_climb_mps=max_climb_mps,
             max_descent_mps=max_descent_mps,
-            spool_up_s=spool_up_s,
+            spool_up_s=TAKEOFF_RAMP_S if spool_up_s is None else spool_up_s,
+            guided=GuidedLimits.from_params(self.params, cap_speed=cap_speed),
         )
-        self._home_lat_e7 = round(cfg.home_lat_deg * 1e7)
-        self._home_lon_e7 = round(cfg.home_lon_deg * 1e7)
+        self._cap_speed = cap_speed
+        # The truth frame is NED about where the vehicle stands at start (the config's home).
+        # The EKF origin is where it got its first GPS fix, before it was carried there:
+        # LOCAL_POSITION_NED is about the origin, GLOBAL_POSITION_INT.relative_alt and
+        # HOME_POSITION about home (set at arming), as in ArduPilot (AP_AHRS).
+        self._start_lat_e7 = round(cfg.home_lat_deg * 1e7)
+        self._start_lon_e7 = round(cfg.home_lon_deg * 1e7)
         self._lon_scale = max(math.cos(math.radians(cfg.home_lat_deg)), 1e-6)
+        self._origin_n_m = -cfg.carried_north_m  # the origin, in the truth frame
+        self._origin_e_m = -cfg.carried_east_m
+        self._home_n_m = self._home_e_m = 0.0  # home, in the truth frame
+        self.pilot_yaw_stick = 0.0  # the safety pilot's RC yaw stick, -1..1 (a test hook)
+        self.mount_commands_refused = 0
 
         # --- public records (bounded) and counters
         self.ready = asyncio.Event()
@@ -363,6 +209,9 @@ class SimVehicle:
         self.track: deque[TruthSample] = deque(maxlen=record_maxlen)
         self.received: Counter[str] = Counter()  # every decoded message, by type
         self.rejected: Counter[str] = Counter()  # decoded but unusable, by reason
+        self.touchdowns: deque[float] = deque(maxlen=record_maxlen)  # ground contact times
+        self.liftoffs: deque[float] = deque(maxlen=record_maxlen)
+        self.arm_times: deque[float] = deque(maxlen=record_maxlen)
         self.takeoff_aborted_by_setpoint = 0
         self.takeoff_interrupted_in_air = 0
         self.setpoint_timeouts = 0
@@ -384,13 +233,16 @@ class SimVehicle:
         self._setpoint_timed_out = True
         self._rtl_phase: str | None = None
         self._rtl_alt_m = self.rtl_alt_m
-        self._interval_s: dict[int, float] = {}
-        self._next_due_s: dict[int, float] = {}
+        self._auto_nav_guided = False  # AUTO running a NAV_GUIDED_ENABLE item
+        self._touchdown_s: float | None = None  # when it touched the ground, until landed
+        self._last_prearm_display_s = -math.inf
+        self._home_set = False
         self._next_track_s = 0.0
         self._paused_until_s = -math.inf
         self._reboot_until_s: float | None = None
         self._armed_time_s = 0.0  # battery model
         self._pending: list[int] = []  # message ids to send after the current ACK
+        self._pending_active = False  # inside a command's handler: send after its ACK
         self._reboot_requested = False
         self._param_protocol: ParamProtocol | None = None
         self._builders: dict[int, Callable[[float], MAVLinkMessage | None]] = {
@@ -404,6 +256,7 @@ class SimVehicle:
             mavlink2.MAVLINK_MSG_ID_EKF_STATUS_REPORT: self._ekf_status_report,
             mavlink2.MAVLINK_MSG_ID_EXTENDED_SYS_STATE: self._extended_sys_state,
             mavlink2.MAVLINK_MSG_ID_HOME_POSITION: self._home_position,
+            mavlink2.MAVLINK_MSG_ID_GPS_GLOBAL_ORIGIN: self._gps_global_origin,
             mavlink2.MAVLINK_MSG_ID_AUTOPILOT_VERSION: self._autopilot_version,
         }
         self._handlers: dict[str, Callable[[Any, float], None]] = {
@@ -414,7 +267,6 @@ class SimVehicle:
             "TIMESYNC": self._on_timesync,
             "REQUEST_DATA_STREAM": self._on_request_data_stream,
             "GIMBAL_MANAGER_SET_PITCHYAW": self._on_gimbal_manager_set_pitchyaw,
-            "MOUNT_CONTROL": self._on_mount_control,
             "PARAM_REQUEST_LIST": self._on_param_request_list,
             "PARAM_REQUEST_READ": self._on_param_request_read,
             "PARAM_SET": self._on_param_set,
@@ -433,12 +285,13 @@ class SimVehicle:
             mavlink2.MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES: lambda p, t: self._queue(
                 mavlink2.MAVLINK_MSG_ID_AUTOPILOT_VERSION
             ),
-            mavlink2.MAV_CMD_GET_HOME_POSITION: lambda p, t: self._queue(
-                mavlink2.MAVLINK_MSG_ID_HOME_POSITION
+            mavlink2.MAV_CMD_GET_HOME_POSITION: lambda p, t: self._cmd_request_message(
+                (float(mavlink2.MAVLINK_MSG_ID_HOME_POSITION),), t
             ),
             mavlink2.MAV_CMD_CONDITION_YAW: self._cmd_condition_yaw,
             mavlink2.MAV_CMD_DO_MOUNT_CONTROL: self._cmd_do_mount_control,
             mavlink2.MAV_CMD_DO_GIMBAL_MANAGER_PITCHYAW: self._cmd_gimbal_manager_pitchyaw,
+            mavlink2.MAV_CMD_DO_GIMBAL_MANAGER_CONFIGURE: self._cmd_gimbal_manager_configure,
             mavlink2.MAV_CMD_PREFLIGHT_REBOOT_SHUTDOWN: self._cmd_reboot,
         }
         self._boot(0.0)
@@ -472,6 +325,9 @@ class SimVehicle:
     def land_speed_high_mps(self) -> float:
         speed = self.params["LAND_SPEED_HIGH"]
         return (speed if speed > 0 else self.params["WPNAV_SPEED_DN"]) / 100.0
+
+    def _on_param_changed(self, name: str, value: float) -> None:
+        self._dyn.set_limits(GuidedLimits.from_params(self.params, cap_speed=self._cap_speed))
 
     # ================================================================ public
     @property
@@ -535,6 +391,20 @@ class SimVehicle:
         """The safety pilot flips the RC mode switch. Returns whether the mode changed."""
         return self._set_mode(custom_mode, self._clock(), reason="RC")
 
+    def enter_mode_by_autopilot(self, custom_mode: int, reason: str = "AUTOPILOT") -> bool:
+        """The autopilot switches by itself: AVOID_ADSB (AP_Avoidance), FOLLOW (a target
+        acquired), ... Returns whether the mode changed."""
+        return self._set_mode(custom_mode, self._clock(), reason=reason)
+
+    def start_mission_nav_guided(self) -> bool:
+        """AUTO reaches a NAV_GUIDED_ENABLE item: it takes setpoints as GUIDED does
+        (ModeAuto::nav_guided_start). Returns whether it is in AUTO now."""
+        if not self._set_mode(CopterMode.AUTO, self._clock(), reason="MISSION"):
+            return False
+        self._auto_nav_guided = True
+        self._dyn.hold()
+        return True
+
     def pause_telemetry(self, duration_s: float) -> None:
         """Send nothing at all for `duration_s` (downlink blackout); keep obeying."""
         self._paused_until_s = self._clock() + max(0.0, duration_s)
@@ -559,7 +429,9 @@ class SimVehicle:
             name=self.name,
         )
         self._ep = endpoint
-        self._param_protocol = ParamProtocol(self.params, endpoint.mav, self._send)
+        self._param_protocol = ParamProtocol(
+            self.params, endpoint.mav, self._send, on_set=self._on_param_changed
+        )
         try:
             await endpoint.open()
             start_s = time.monotonic()
@@ -608,10 +480,15 @@ class SimVehicle:
         if not self._ekf_announced and self.ekf_ready(now_s):
             self._ekf_announced = True
             self._statustext(mavlink2.MAV_SEVERITY_INFO, "EKF3 IMU0 is using GPS")
+            # the first fix sets the EKF origin, and home (updated while disarmed)
+            self._set_home(now_s)
+        self._prearm_display(now_s)
+        self._gcs_failsafe(now_s)
+        self._pilot_yaw()
 
         # GUID_TIMEOUT: velocity control with no fresh setpoint stops
         if (
-            self.mode is CopterMode.GUIDED
+            self.takes_setpoints
             and dyn.guidance is Guidance.VELOCITY
             and not self._setpoint_timed_out
             and now_s - self._last_setpoint_s > self.guid_timeout_s
@@ -627,13 +504,25 @@ class SimVehicle:
         dyn.step(self._dt_s)
         if dyn.armed:
             self._armed_time_s += self._dt_s
+        # the land detector: on the ground for LAND_DETECTOR_TRIGGER_S before it says landed
+        if dyn.landed and not was_landed:
+            self._touchdown_s = now_s
+            self.touchdowns.append(now_s)
+        elif not dyn.landed:
+            if was_landed:
+                self.liftoffs.append(now_s)
+            self._touchdown_s = None
+        elif (self._touchdown_s is not None
+              and now_s - self._touchdown_s >= LAND_DETECTOR_TRIGGER_S):
+            self._touchdown_s = None
+        land_complete = self.land_complete
 
-        # landing in LAND / RTL disarms at touchdown, as ArduCopter does
-        if dyn.armed and dyn.landed and self.mode in (CopterMode.LAND, CopterMode.RTL):
+        # landing in LAND / RTL disarms once the land detector says landed, as ArduCopter does
+        if dyn.armed and land_complete and self.mode in (CopterMode.LAND, CopterMode.RTL):
             self._disarm(now_s, "Disarming motors")
-        # DISARM_DELAY: armed, on the ground and not taking off
-        if dyn.armed and dyn.landed and not dyn.taking_off:
-            if self._landed_since_s is None or not was_landed:
+        # DISARM_DELAY: armed, landed and not taking off
+        if dyn.armed and land_complete and not dyn.taking_off:
+            if self._landed_since_s is None:
                 self._landed_since_s = now_s
             elif self.auto_disarm_s > 0 and now_s - self._landed_since_s >= self.auto_disarm_s:
                 self.auto_disarms += 1
@@ -654,22 +543,79 @@ class SimVehicle:
         s = dyn.state
         if self._rtl_phase == "climb" and s.altitude_m >= self._rtl_alt_m - 0.3:
             self._rtl_phase = "return"
-            dyn.set_position(0.0, 0.0, -self._rtl_alt_m, speed_mps=self.rtl_speed_mps)
+            dyn.set_position(self._home_n_m, self._home_e_m, -self._rtl_alt_m,
+                             speed_mps=self.rtl_speed_mps)
         elif (
             self._rtl_phase == "return"
-            and math.hypot(s.north_m, s.east_m) < 1.0
+            and math.hypot(s.north_m - self._home_n_m, s.east_m - self._home_e_m) < 1.0
             and s.groundspeed_mps < 0.5
         ):
             self._rtl_phase = "land"
             self._land()
 
     def _stream(self, now_s: float) -> None:
-        for msg_id, interval in self._interval_s.items():
-            if interval <= 0 or now_s < self._next_due_s.get(msg_id, 0.0):
-                continue
-            due = self._next_due_s.get(msg_id, now_s) + interval
-            self._next_due_s[msg_id] = due if due > now_s else now_s + interval
+        for msg_id in self.streams.due(now_s):
             self._send_id(msg_id, now_s)
+
+    def _set_home(self, now_s: float) -> None:
+        """Home to where it stands now; HOME_POSITION and GPS_GLOBAL_ORIGIN go out
+        (AP_AHRS::set_home: `GCS_SEND_MESSAGE(MSG_HOME); GCS_SEND_MESSAGE(MSG_ORIGIN)`)."""
+        s = self._dyn.state
+        self._home_n_m, self._home_e_m = s.north_m, s.east_m
+        self._home_set = True
+        self._send_id(mavlink2.MAVLINK_MSG_ID_HOME_POSITION, now_s)
+        self._send_id(mavlink2.MAVLINK_MSG_ID_GPS_GLOBAL_ORIGIN, now_s)
+
+    def _prearm_display(self, now_s: float) -> None:
+        """AP_Arming::update(): failing pre-arm checks said every PREARM_DISPLAY_PERIOD_S."""
+        if self.armed or now_s - self._last_prearm_display_s < PREARM_DISPLAY_PERIOD_S:
+            return
+        reasons = self._prearm_failures(now_s)
+        if reasons:
+            self._last_prearm_display_s = now_s
+            for reason in reasons:
+                self._statustext(mavlink2.MAV_SEVERITY_CRITICAL, f"PreArm: {reason}")
+
+    def _gcs_failsafe(self, now_s: float) -> None:
+        event = self.failsafe.update(now_s)
+        if event == "off":
+            self._statustext(mavlink2.MAV_SEVERITY_CRITICAL, "GCS Failsafe Cleared")
+            return
+        if event != "on":
+            return
+        self._statustext(mavlink2.MAV_SEVERITY_CRITICAL, "GCS Failsafe")
+        dyn = self._dyn
+        if not dyn.armed:
+            return
+        if self.land_complete:  # should_disarm_on_failsafe(): landed, so disarm
+            self._disarm(now_s, "Disarming motors")
+            return
+        action = self.failsafe.action()
+        mode = {"RTL": CopterMode.RTL, "LAND": CopterMode.LAND, "BRAKE": CopterMode.BRAKE}
+        if action is not None and not self._set_mode(mode[action], now_s, reason="GCS_FAILSAFE"):
+            self._set_mode(CopterMode.LAND, now_s, reason="GCS_FAILSAFE")
+
+    def _pilot_yaw(self) -> None:
+        """The safety pilot's yaw stick replaces GUIDED's yaw rate (Mode::AutoYaw::get_heading
+        -> PILOT_RATE) unless GUID_OPTIONS has IgnorePilotYaw (ModeGuided::use_pilot_yaw)."""
+        stick = self.pilot_yaw_stick
+        ignore = int(self.params["GUID_OPTIONS"]) & GUID_OPTION_IGNORE_PILOT_YAW
+        if not self.takes_setpoints or ignore:
+            self._dyn.pilot_yaw_rate_rps = None
+        elif stick != 0.0:
+            self._dyn.pilot_yaw_rate_rps = math.radians(stick * self.params["PILOT_Y_RATE"])
+
+    @property
+    def takes_setpoints(self) -> bool:
+        """In a mode that obeys SET_POSITION_TARGET_* (Mode::in_guided_mode())."""
+        return self.mode in GUIDED_LIKE_MODES or (
+            self.mode is CopterMode.AUTO and self._auto_nav_guided
+        )
+
+    @property
+    def land_complete(self) -> bool:
+        """What the land detector says: on the ground for LAND_DETECTOR_TRIGGER_S."""
+        return self._dyn.landed and self._touchdown_s is None
 
     # ================================================================ boot
     def _boot(self, now_s: float) -> None:
@@ -684,13 +630,16 @@ class SimVehicle:
         self._setpoint_timed_out = True
         self._rtl_phase = None
         self._rtl_alt_m = self.rtl_alt_m
-        rates = self._default_rates_hz
-        self._interval_s = {k: (1.0 / v if v > 0 else 0.0) for k, v in rates.items()}
-        self._next_due_s = dict.fromkeys(self._interval_s, now_s)
+        self.streams.reset(now_s)
+        self.failsafe.reset()
+        self._auto_nav_guided = False
+        self._touchdown_s = None
+        self._last_prearm_display_s = -math.inf
+        self._home_set = False
         self._next_track_s = now_s
         if self._ep is not None:
             self._ep.mav.seq = 0
-            self._statustext(mavlink2.MAV_SEVERITY_INFO, "ArduCopter V4.5.7 (flyer sim)")
+            self._statustext(mavlink2.MAV_SEVERITY_INFO, "ArduCopter V4.7.0-dev (flyer sim)")
             self._statustext(mavlink2.MAV_SEVERITY_INFO, "Frame: QUAD/X")
 
     # ============================================================ receiving
@@ -708,6 +657,8 @@ class SimVehicle:
                 # 1 Hz boundary, as if the GCS had connected on one.
                 self._gcs_heard = True
                 self._send_id(mavlink2.MAVLINK_MSG_ID_HEARTBEAT, t_rx_s)
+            if kind == "HEARTBEAT":
+                self.failsafe.heartbeat(msg.get_srcSystem(), t_rx_s)
             handler = self._handlers.get(kind)
             if handler is not None:
                 handler(msg, t_rx_s)
@@ -746,7 +697,11 @@ class SimVehicle:
     ) -> None:
         handler = self._commands.get(command)
         self._pending.clear()
-        result = handler(params, t) if handler is not None else mavlink2.MAV_RESULT_UNSUPPORTED
+        self._pending_active = True
+        try:
+            result = handler(params, t) if handler is not None else mavlink2.MAV_RESULT_UNSUPPORTED
+        finally:
+            self._pending_active = False
         self._ack(command, result, msg)
         self.commands.append(
             CommandRecord(t, via, command, tuple(params), result,
@@ -767,29 +722,41 @@ class SimVehicle:
             command, result, 0, 0, msg.get_srcSystem(), msg.get_srcComponent()
         ))
 
+    def _after_ack(self, msg_id: int, t: float) -> None:
+        if self._pending_active:
+            self._pending.append(msg_id)
+        else:
+            self._send_id(msg_id, t)
+
     def _queue(self, msg_id: int) -> int:
         self._pending.append(msg_id)
         return mavlink2.MAV_RESULT_ACCEPTED
 
-    def _prearm_failure(self, t: float) -> str | None:
+    def _prearm_failures(self, t: float) -> list[str]:
+        """What AP_Arming_Copter's checks would say now (the subset this vehicle models)."""
+        reasons = []
         since_boot = t - self._boot_s
-        if since_boot >= self.cfg.ekf_ready_s:
-            return None
         if since_boot < 0.5 * self.cfg.ekf_ready_s:
-            return "EKF attitude is bad"
-        return "Need Position Estimate"
+            reasons.append("EKF attitude is bad")
+        elif since_boot < self.cfg.ekf_ready_s:
+            reasons.append("Need Position Estimate")
+        if self.failsafe.active:
+            reasons.append("GCS failsafe on")
+        return reasons
 
     def _cmd_arm_disarm(self, p: tuple[float, ...], t: float) -> int:
         if p[0] == 1.0:
             if self.armed:
                 return mavlink2.MAV_RESULT_ACCEPTED
             if p[1] != FORCE_ARM_MAGIC:
-                reason = self._prearm_failure(t)
-                if reason is not None:
-                    self._statustext(mavlink2.MAV_SEVERITY_CRITICAL, f"PreArm: {reason}")
-                    return mavlink2.MAV_RESULT_FAILED
+                # a commanded arm runs the checks with "Arm: " (AP_Arming::arm ->
+                # check_failed while running the arming checks)
+                reasons = self._prearm_failures(t)
                 if self.mode not in ARMABLE_MODES:
-                    self._statustext(mavlink2.MAV_SEVERITY_CRITICAL, "Arm: Mode not armable")
+                    reasons.append("Mode not armable")
+                if reasons:
+                    for reason in reasons:
+                        self._statustext(mavlink2.MAV_SEVERITY_CRITICAL, f"Arm: {reason}")
                     return mavlink2.MAV_RESULT_FAILED
             self._arm(t)
             return mavlink2.MAV_RESULT_ACCEPTED
@@ -805,8 +772,14 @@ class SimVehicle:
     def _arm(self, t: float) -> None:
         self._dyn.arm()
         self._armed_at_s = t
+        self.arm_times.append(t)
         self._landed_since_s = t
         self._statustext(mavlink2.MAV_SEVERITY_INFO, "Arming motors")
+        if self._dyn.landed:  # AP_Arming_Copter::arm: home to the current location
+            self._after_ack(mavlink2.MAVLINK_MSG_ID_HOME_POSITION, t)
+            s = self._dyn.state
+            self._home_n_m, self._home_e_m = s.north_m, s.east_m
+            self._home_set = True
 
     def _disarm(self, t: float, text: str) -> None:
         self._dyn.disarm()
@@ -822,6 +795,13 @@ class SimVehicle:
         if self._armed_at_s is None or t - self._armed_at_s < self.cfg.takeoff_refuse_s:
             return mavlink2.MAV_RESULT_FAILED  # silently, as the real one does
         altitude_m = p[6]
+        spool_s = self._spool_up_override_s
+        if spool_s is None:
+            # the motors wait ARMING_DELAY_S after arming, spool up for MOT_SPOOL_TIME, then
+            # the takeoff ramps the throttle (TAKEOFF_RAMP_S) until it lifts
+            ready_at = self._armed_at_s + ARMING_DELAY_S + self.params["MOT_SPOOL_TIME"]
+            spool_s = max(TAKEOFF_RAMP_S, ready_at + TAKEOFF_RAMP_S - t)
+        dyn.spool_up_s = spool_s
         if not dyn.takeoff(altitude_m):
             return mavlink2.MAV_RESULT_FAILED
         self._statustext(mavlink2.MAV_SEVERITY_INFO, f"Takeoff to {altitude_m:.1f} m")
@@ -846,8 +826,8 @@ class SimVehicle:
             result = self._mode_result(int(msg.custom_mode), t)
         else:
             result = mavlink2.MAV_RESULT_DENIED
-        # ArduPilot acks the SET_MODE message with its message id as the "command"
-        self._ack(mavlink2.MAVLINK_MSG_ID_SET_MODE, result, msg)
+        # No COMMAND_ACK for the SET_MODE message (ArduCopter 4.7-dev, as the issue checked
+        # against SITL): the heartbeat is the answer.
         params = (float(msg.base_mode), float(msg.custom_mode), 0.0, 0.0, 0.0, 0.0, 0.0)
         self.commands.append(CommandRecord(t, "SET_MODE", mavlink2.MAVLINK_MSG_ID_SET_MODE,
                                            params, result, msg.get_srcSystem(),
@@ -865,7 +845,11 @@ class SimVehicle:
             self._statustext(mavlink2.MAV_SEVERITY_WARNING,
                              f"Mode change to {new.name} failed: requires position")
             return False
-        if dyn.armed and new is CopterMode.AUTO:  # no mission in this vehicle
+        if new in _AUTOPILOT_ONLY_MODES and reason in ("GCS", "RC"):
+            self._statustext(mavlink2.MAV_SEVERITY_WARNING,
+                             f"Mode change to {new.name} failed: init failed")
+            return False
+        if dyn.armed and new is CopterMode.AUTO and reason != "MISSION":  # no mission here
             self._statustext(mavlink2.MAV_SEVERITY_WARNING,
                              "Mode change to AUTO failed: init failed")
             return False
@@ -878,7 +862,10 @@ class SimVehicle:
         else:
             dyn.hold()  # GUIDED starts by holding position; the others hover, sticks centred
         self._setpoint_timed_out = True
+        self._auto_nav_guided = False
         self._statustext(mavlink2.MAV_SEVERITY_INFO, f"Mode {new.name} ({reason})")
+        # a mode change is announced with a heartbeat at once (after a command's ACK)
+        self._after_ack(mavlink2.MAVLINK_MSG_ID_HEARTBEAT, t)
         return True
 
     def _land(self) -> None:
@@ -901,24 +888,22 @@ class SimVehicle:
         if msg_id not in self._builders:
             self._statustext(mavlink2.MAV_SEVERITY_INFO, f"No ap_message for mavlink id ({msg_id})")
             return mavlink2.MAV_RESULT_DENIED
-        if interval_us == 0:  # back to the default rate
-            rate = self._default_rates_hz.get(msg_id, 0.0)
-            interval_s = 1.0 / rate if rate > 0 else 0.0
+        interval_s: float | None
+        if interval_us == 0:  # back to the default: its stream group's SRn_ rate
+            interval_s = None
         elif interval_us == -1:
             interval_s = 0.0
         elif interval_us < -1:
             return mavlink2.MAV_RESULT_DENIED
         else:
             interval_s = min(max(interval_us, 1000), 60_000_000) * 1e-6
-        self._set_interval(msg_id, interval_s, t)
+        self.streams.set_interval(msg_id, interval_s, t)
         return mavlink2.MAV_RESULT_ACCEPTED
-
-    def _set_interval(self, msg_id: int, interval_s: float, t: float) -> None:
-        self._interval_s[msg_id] = interval_s
-        self._next_due_s[msg_id] = t
 
     def _cmd_request_message(self, p: tuple[float, ...], t: float) -> int:
         if not _finite(p[0]) or int(p[0]) not in self._builders:
+            return mavlink2.MAV_RESULT_FAILED
+        if self._builders[int(p[0])](t) is None:  # home not set, no origin yet
             return mavlink2.MAV_RESULT_FAILED
         return self._queue(int(p[0]))
 
@@ -928,17 +913,11 @@ class SimVehicle:
         if msg.start_stop not in (0, 1):
             return
         rate_hz = float(msg.req_message_rate) if msg.start_stop == 1 else 0.0  # 0: stop
-        stream = int(msg.req_stream_id)
-        if stream == mavlink2.MAV_DATA_STREAM_ALL:
-            ids = [i for group in DATA_STREAM_GROUPS.values() for i in group]
-        else:
-            ids = list(DATA_STREAM_GROUPS.get(stream, ()))
-        for msg_id in ids:
-            self._set_interval(msg_id, 1.0 / rate_hz if rate_hz > 0 else 0.0, t)
+        self.streams.request_data_stream(int(msg.req_stream_id), rate_hz, t)
 
     def _cmd_condition_yaw(self, p: tuple[float, ...], t: float) -> int:
         dyn = self._dyn
-        if self.mode is not CopterMode.GUIDED or dyn.landed or not _finite(p[0], p[2], p[3]):
+        if not self.takes_setpoints or dyn.landed or not _finite(p[0], p[2], p[3]):
             return mavlink2.MAV_RESULT_FAILED
         angle = math.radians(p[0])
         if p[3] != 0.0:  # relative, param3 = direction (-1 ccw, 1 cw)
@@ -956,7 +935,22 @@ class SimVehicle:
         return mavlink2.MAV_RESULT_ACCEPTED
 
     # ------------------------------------------------------------- gimbal
+    # libraries/AP_Mount/AP_Mount.cpp: every gimbal command goes to the primary backend; with
+    # no mount configured (MNT1_TYPE 0) there is none and the command fails. The MOUNT_CONTROL
+    # message is not handled at all in ArduCopter 4.6+ (only DO_MOUNT_CONTROL and the
+    # gimbal manager): it is counted in `received` and nothing else happens.
+    def _has_mount(self) -> bool:
+        if int(self.params["MNT1_TYPE"]) != 0:
+            return True
+        self.mount_commands_refused += 1
+        return False
+
+    def _cmd_gimbal_manager_configure(self, p: tuple[float, ...], t: float) -> int:
+        return mavlink2.MAV_RESULT_ACCEPTED if self._has_mount() else mavlink2.MAV_RESULT_FAILED
+
     def _cmd_do_mount_control(self, p: tuple[float, ...], t: float) -> int:
+        if not self._has_mount():
+            return mavlink2.MAV_RESULT_FAILED
         mode = _clamp_int(p[6], -1, 255)
         self.gimbal.append(GimbalRecord(
             t, "DO_MOUNT_CONTROL", math.radians(p[0]), math.radians(p[1]), math.radians(p[2]),
@@ -965,6 +959,8 @@ class SimVehicle:
         return mavlink2.MAV_RESULT_ACCEPTED
 
     def _cmd_gimbal_manager_pitchyaw(self, p: tuple[float, ...], t: float) -> int:
+        if not self._has_mount():
+            return mavlink2.MAV_RESULT_FAILED
         self.gimbal.append(GimbalRecord(
             t, "DO_GIMBAL_MANAGER_PITCHYAW", math.radians(p[0]), math.nan, math.radians(p[1]),
             math.radians(p[2]), math.radians(p[3]), _clamp_int(p[4], 0, 2**32 - 1), -1,
@@ -972,20 +968,11 @@ class SimVehicle:
         return mavlink2.MAV_RESULT_ACCEPTED
 
     def _on_gimbal_manager_set_pitchyaw(self, msg: Any, t: float) -> None:
-        if not self._for_me(msg):
+        if not self._for_me(msg) or not self._has_mount():
             return
         self.gimbal.append(GimbalRecord(
             t, "GIMBAL_MANAGER_SET_PITCHYAW", float(msg.pitch), math.nan, float(msg.yaw),
             float(msg.pitch_rate), float(msg.yaw_rate), int(msg.flags), -1,
-        ))
-
-    def _on_mount_control(self, msg: Any, t: float) -> None:
-        if not self._for_me(msg):
-            return
-        self.gimbal.append(GimbalRecord(
-            t, "MOUNT_CONTROL", math.radians(msg.input_a / 100.0),
-            math.radians(msg.input_b / 100.0), math.radians(msg.input_c / 100.0),
-            math.nan, math.nan, 0, -1,
         ))
 
     # ------------------------------------------------------------ setpoints
@@ -1002,8 +989,8 @@ class SimVehicle:
     def _apply_setpoint(self, msg: Any, frame: int, mask: int, t: float) -> str:
         if not self._for_me(msg):
             return "wrong_target"
-        if self.mode is not CopterMode.GUIDED:
-            return "not_guided"  # ArduPilot ignores setpoints outside GUIDED
+        if not self.takes_setpoints:
+            return "not_guided"  # ArduPilot ignores setpoints outside GUIDED and its kin
         dyn = self._dyn
         spooling, climbing = dyn.spooling_up, dyn.taking_off and not dyn.landed
         if frame not in ACCEPTED_FRAMES:
@@ -1027,6 +1014,7 @@ class SimVehicle:
             if body:  # yaw only: vz stays earth frame, down positive
                 vx, vy = vx * cos_yaw - vy * sin_yaw, vx * sin_yaw + vy * cos_yaw
             aborted = dyn.set_velocity(vx, vy, vz, yaw_rate_rps=yaw_rate, yaw_rad=yaw)
+            dyn.pilot_yaw_rate_rps = None  # set_yaw_state: back to RATE until the stick moves
             self._last_setpoint_s = t
             self._setpoint_timed_out = False
         elif not mask & _POS_IGNORE:
@@ -1037,6 +1025,8 @@ class SimVehicle:
                 x, y = x * cos_yaw - y * sin_yaw, x * sin_yaw + y * cos_yaw
             if frame in _RELATIVE_POSITION_FRAMES:
                 x, y, z = x + s.north_m, y + s.east_m, z + s.down_m
+            else:  # MAV_FRAME_LOCAL_NED: about the EKF origin
+                x, y = x + self._origin_n_m, y + self._origin_e_m
             aborted = dyn.set_position(x, y, z, yaw_rad=yaw)
         else:
             return self._guided_stop("bad_type_mask", spooling)
@@ -1086,7 +1076,7 @@ class SimVehicle:
     # ============================================================== sending
     def _send_id(self, msg_id: int, now_s: float) -> None:
         builder = self._builders.get(msg_id)
-        if builder is None:
+        if builder is None or self._ep is None:
             return
         msg = builder(now_s)
         if msg is not None:
@@ -1115,160 +1105,6 @@ class SimVehicle:
         if self._ep is not None:
             self._send(self._ep.mav.statustext_encode(severity, text.encode()[:50]))
 
-    # --------------------------------------------------------- telemetry
-    def _boot_ms(self, now_s: float) -> int:
-        return int((now_s - self._boot_s) * 1000.0) & 0xFFFFFFFF
-
-    def _lat_lon_e7(self) -> tuple[int, int]:
-        s = self._dyn.state
-        lat = self._home_lat_e7 + s.north_m / _LATLON_TO_M
-        lon = self._home_lon_e7 + s.east_m / (_LATLON_TO_M * self._lon_scale)
-        return _clamp_int(lat, -900_000_000, 900_000_000), _clamp_int(
-            lon, -1_800_000_000, 1_800_000_000
-        )
-
-    def _heartbeat(self, now_s: float) -> MAVLinkMessage | None:
-        assert self._ep is not None
-        base = (
-            mavlink2.MAV_MODE_FLAG_STABILIZE_ENABLED
-            | mavlink2.MAV_MODE_FLAG_MANUAL_INPUT_ENABLED
-            | mavlink2.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED
-        )
-        if self.mode in _NAV_MODES:
-            base |= mavlink2.MAV_MODE_FLAG_GUIDED_ENABLED
-        if self.armed:
-            base |= mavlink2.MAV_MODE_FLAG_SAFETY_ARMED
-        status = mavlink2.MAV_STATE_ACTIVE if self.armed else mavlink2.MAV_STATE_STANDBY
-        return self._ep.mav.heartbeat_encode(
-            mavlink2.MAV_TYPE_QUADROTOR, mavlink2.MAV_AUTOPILOT_ARDUPILOTMEGA, base,
-            int(self.mode), status, 3,
-        )
-
-    def _sys_status(self, now_s: float) -> MAVLinkMessage | None:
-        assert self._ep is not None
-        healthy = _SENSORS
-        if not self.ekf_ready(now_s):
-            healthy &= ~(mavlink2.MAV_SYS_STATUS_PREARM_CHECK | mavlink2.MAV_SYS_STATUS_AHRS)
-        enabled = _SENSORS
-        if not self.armed:
-            enabled &= ~mavlink2.MAV_SYS_STATUS_SENSOR_MOTOR_OUTPUTS
-        remaining = max(0.0, 100.0 - self._armed_time_s / 36.0)  # about an hour of flight
-        flying = self.armed and not self._dyn.landed
-        current_ca = 1500 if flying else 200 if self.armed else 50
-        voltage_mv = int(12600 - 2100 * (1.0 - remaining / 100.0))
-        return self._ep.mav.sys_status_encode(
-            _SENSORS, enabled, healthy, 200, voltage_mv, current_ca, int(remaining),
-            0, 0, 0, 0, 0, 0,
-        )
-
-    def _gps_raw_int(self, now_s: float) -> MAVLinkMessage | None:
-        assert self._ep is not None
-        s = self._dyn.state
-        lat, lon = self._lat_lon_e7()
-        fixed = now_s - self._boot_s >= 0.5 * self.cfg.ekf_ready_s
-        return self._ep.mav.gps_raw_int_encode(
-            int((now_s - self._boot_s) * 1e6), 3 if fixed else 1, lat, lon,
-            _clamp_int((self.cfg.home_alt_m + s.altitude_m) * 1000.0, -2**31, 2**31 - 1),
-            121, 200, _clamp_int(s.groundspeed_mps * 100.0, 0, 65534),
-            _cdeg_360(math.atan2(s.ve_mps, s.vn_mps)), 12 if fixed else 4,
-        )
-
-    def _attitude(self, now_s: float) -> MAVLinkMessage | None:
-        assert self._ep is not None
-        s = self._dyn.state
-        return self._ep.mav.attitude_encode(
-            self._boot_ms(now_s), s.roll_rad, s.pitch_rad, s.yaw_rad,
-            s.roll_rate_rps, s.pitch_rate_rps, s.yaw_rate_rps,
-        )
-
-    def _local_position_ned(self, now_s: float) -> MAVLinkMessage | None:
-        if not self.ekf_ready(now_s):
-            return None  # no EKF origin yet: ArduPilot does not send it
-        assert self._ep is not None
-        s = self._dyn.state
-        return self._ep.mav.local_position_ned_encode(
-            self._boot_ms(now_s), s.north_m, s.east_m, s.down_m, s.vn_mps, s.ve_mps, s.vd_mps
-        )
-
-    def _global_position_int(self, now_s: float) -> MAVLinkMessage | None:
-        assert self._ep is not None
-        s = self._dyn.state
-        lat, lon = self._lat_lon_e7()
-        return self._ep.mav.global_position_int_encode(
-            self._boot_ms(now_s), lat, lon,
-            _clamp_int((self.cfg.home_alt_m + s.altitude_m) * 1000.0, -2**31, 2**31 - 1),
-            _clamp_int(s.altitude_m * 1000.0, -2**31, 2**31 - 1),
-            _i16(s.vn_mps * 100.0), _i16(s.ve_mps * 100.0), _i16(s.vd_mps * 100.0),
-            _cdeg_360(s.yaw_rad),
-        )
-
-    def _vfr_hud(self, now_s: float) -> MAVLinkMessage | None:
-        assert self._ep is not None
-        s = self._dyn.state
-        flying = self.armed and not s.landed
-        throttle = _clamp_int(38.0 - 3.0 * s.ad_mps2, 0, 100) if flying else 0
-        speed = s.groundspeed_mps
-        return self._ep.mav.vfr_hud_encode(
-            speed, speed, _cdeg_360(s.yaw_rad) // 100, throttle,
-            self.cfg.home_alt_m + s.altitude_m, -s.vd_mps,
-        )
-
-    def _ekf_status_report(self, now_s: float) -> MAVLinkMessage | None:
-        assert self._ep is not None
-        since_boot = now_s - self._boot_s
-        if self.ekf_ready(now_s):
-            flags, variance = EKF_HEALTHY_FLAGS, 0.02
-        elif since_boot >= 0.5 * self.cfg.ekf_ready_s:
-            flags, variance = mavlink2.EKF_ATTITUDE | mavlink2.EKF_CONST_POS_MODE, 0.8
-        else:
-            flags, variance = mavlink2.EKF_UNINITIALIZED, 1.0
-        return self._ep.mav.ekf_status_report_encode(
-            flags, variance, variance, variance, variance, 0.0, 0.0
-        )
-
-    def _extended_sys_state(self, now_s: float) -> MAVLinkMessage | None:
-        assert self._ep is not None
-        dyn = self._dyn
-        if dyn.landed:
-            landed = mavlink2.MAV_LANDED_STATE_ON_GROUND
-        elif dyn.taking_off:
-            landed = mavlink2.MAV_LANDED_STATE_TAKEOFF
-        elif dyn.landing:
-            landed = mavlink2.MAV_LANDED_STATE_LANDING
-        else:
-            landed = mavlink2.MAV_LANDED_STATE_IN_AIR
-        return self._ep.mav.extended_sys_state_encode(mavlink2.MAV_VTOL_STATE_UNDEFINED, landed)
-
-    def _home_position(self, now_s: float) -> MAVLinkMessage | None:
-        assert self._ep is not None
-        return self._ep.mav.home_position_encode(
-            self._home_lat_e7, self._home_lon_e7, round(self.cfg.home_alt_m * 1000.0),
-            0.0, 0.0, 0.0, [1.0, 0.0, 0.0, 0.0], 0.0, 0.0, 0.0,
-            int((now_s - self._boot_s) * 1e6),
-        )
-
-    def _autopilot_version(self, now_s: float) -> MAVLinkMessage | None:
-        assert self._ep is not None
-        capabilities = (
-            mavlink2.MAV_PROTOCOL_CAPABILITY_MAVLINK2
-            | mavlink2.MAV_PROTOCOL_CAPABILITY_SET_POSITION_TARGET_LOCAL_NED
-            | mavlink2.MAV_PROTOCOL_CAPABILITY_COMMAND_INT
-            | mavlink2.MAV_PROTOCOL_CAPABILITY_PARAM_FLOAT
-        )
-        version = (4 << 24) | (5 << 16) | (7 << 8) | mavlink2.FIRMWARE_VERSION_TYPE_OFFICIAL
-        return self._ep.mav.autopilot_version_encode(
-            capabilities, version, 0, 0, 0, [0] * 8, [0] * 8, [0] * 8, 0, 0, 0
-        )
-
-    def _sample(self, now_s: float) -> TruthSample:
-        s = self._dyn.state
-        return TruthSample(
-            now_s, s.north_m, s.east_m, s.down_m, s.altitude_m, s.vn_mps, s.ve_mps, s.vd_mps,
-            s.roll_rad, s.pitch_rad, s.yaw_rad, s.yaw_rate_rps, self.armed, s.landed,
-            int(self.mode), s.distance_m,
-        )
-
-
 async def serve_sim_vehicle(
     cfg: SimConfig, url: LinkUrl, *, stop: asyncio.Event, **options: Any
 ) -> None:
@@ -1296,8 +1132,8 @@ async def serve_sim_vehicle(
 __all__ = [
     "ACCEPTED_FRAMES",
     "ARMABLE_MODES",
-    "DEFAULT_RATES_HZ",
     "EKF_HEALTHY_FLAGS",
+    "GUIDED_LIKE_MODES",
     "CommandRecord",
     "CopterMode",
     "GimbalRecord",

@@ -370,11 +370,13 @@ def schema_paths(model: type[BaseModel], prefix: str = "") -> list[str]:
     return paths
 
 
+_MAPPING_FIELDS = {"sim.params", "vehicle.params"}  # keys of their own: NAME: value
+
+
 def _paths_in(data: dict[str, Any], prefix: str = "") -> set[str]:
     paths: set[str] = set()
     for key, value in data.items():
-        # {}: a mapping field left empty (sim.params); vehicle.params: names, not keys
-        if isinstance(value, dict) and value and f"{prefix}{key}" not in ("vehicle.params",):
+        if isinstance(value, dict) and f"{prefix}{key}" not in _MAPPING_FIELDS:
             paths |= _paths_in(value, f"{prefix}{key}.")
         else:
             paths.add(f"{prefix}{key}")

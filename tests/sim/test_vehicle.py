@@ -17,41 +17,21 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from pymavlink.dialects.v20 import ardupilotmega as mav
-from sim_gcs import FAST, VELOCITY_YAW_RATE, YAW_ANGLE_ONLY, Gcs, until
+from sim_gcs import (
+    FAST,
+    VELOCITY_YAW_RATE,
+    YAW_ANGLE_ONLY,
+    arm_when_ready,
+    horizontal_speed,
+    take_off,
+    until,
+)
 
 from flyer.config import SimConfig
 from flyer.link.mavlink import LinkError
 from flyer.link.url import parse_link_url
 from flyer.sim.dynamics import Guidance, QuadDynamics
 from flyer.sim.vehicle import CopterMode, SimVehicle, serve_sim_vehicle
-
-
-async def arm_when_ready(gcs: Gcs, timeout_s: float = 3.0) -> None:
-    """Retry arming until the estimator lets it, as the daemon does."""
-    loop = asyncio.get_running_loop()
-    end = loop.time() + timeout_s
-    while (await gcs.command(mav.MAV_CMD_COMPONENT_ARM_DISARM, 1)).result != 0:
-        assert loop.time() < end, "never armed"
-        await asyncio.sleep(0.05)
-
-
-async def take_off(vehicle: SimVehicle, gcs: Gcs, altitude_m: float = 2.0) -> None:
-    ack = await gcs.command(mav.MAV_CMD_DO_SET_MODE, mav.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED,
-                            CopterMode.GUIDED)
-    assert ack.result == mav.MAV_RESULT_ACCEPTED
-    await arm_when_ready(gcs)
-    loop = asyncio.get_running_loop()
-    end = loop.time() + 3.0
-    while (await gcs.command(mav.MAV_CMD_NAV_TAKEOFF, 0, 0, 0, 0, 0, 0, altitude_m)).result:
-        assert loop.time() < end, "takeoff never accepted"
-        await asyncio.sleep(0.05)
-    await until(lambda: not vehicle.taking_off and vehicle.truth().altitude_m > altitude_m - 0.3,
-                4.0, "takeoff altitude")
-
-
-def horizontal_speed(vehicle: SimVehicle) -> float:
-    t = vehicle.truth()
-    return math.hypot(t.vn_mps, t.ve_mps)
 
 
 # ----------------------------------------------------------------- heartbeat, arming
@@ -88,7 +68,9 @@ async def test_arm_refused_until_estimator_ready_with_a_statustext_each_time(sim
         assert ack.result == mav.MAV_RESULT_FAILED
     await asyncio.sleep(0.05)
     texts = [m.text for m in gcs.since(mark, "STATUSTEXT")]
-    assert len([t for t in texts if t.startswith("PreArm:")]) == 2, texts
+    # a commanded arm says why with "Arm: " each time (AP_Arming::arm)
+    assert len([t for t in texts if t.startswith("Arm: ")]) == 2, texts
+    assert not [t for t in texts if t.startswith("PreArm:")], texts
     assert not vehicle.armed
 
     await asyncio.sleep(0.8)
@@ -134,7 +116,7 @@ async def test_takeoff_refused_silently_after_arming_then_accepted_and_climbs(si
     assert ack.result == mav.MAV_RESULT_ACCEPTED
     await until(lambda: not vehicle.taking_off, 4.0, "takeoff complete")
     assert vehicle.truth().altitude_m == pytest.approx(1.5, abs=0.2)
-    pos = await gcs.wait_for("GLOBAL_POSITION_INT", after=gcs.mark())
+    pos = await gcs.request(mav.MAVLINK_MSG_ID_GLOBAL_POSITION_INT)  # nothing streams unasked
     assert pos.relative_alt == pytest.approx(1500, abs=200)
     states = {m.landed_state for m in gcs.since(mark, "EXTENDED_SYS_STATE")}
     assert {mav.MAV_LANDED_STATE_ON_GROUND, mav.MAV_LANDED_STATE_TAKEOFF} <= states
@@ -154,7 +136,10 @@ async def test_body_ned_velocity_is_rotated_by_yaw_only_and_ignored_outside_guid
             break
     start = vehicle.truth()
     assert start.yaw_rad == pytest.approx(math.pi / 2, abs=0.05)
-    await gcs.stream(0.6, vx=4.0, vz=-1.0)  # vz is earth frame, down positive: climb
+    # vz is earth frame, down positive: climb
+    await gcs.stream_until(lambda: vehicle.truth().east_m - start.east_m > 1.2
+                           and vehicle.truth().altitude_m - start.altitude_m > 0.4,
+                           vx=4.0, vz=-1.0)
     end = vehicle.truth()
     assert end.east_m - start.east_m > 1.0
     assert abs(end.north_m - start.north_m) < 0.3
@@ -174,8 +159,7 @@ async def test_body_ned_velocity_is_rotated_by_yaw_only_and_ignored_outside_guid
     assert vehicle.setpoints[-1].outcome == "not_guided" and not vehicle.setpoints[-1].obeyed
 
     assert vehicle.set_mode_by_pilot(CopterMode.GUIDED)  # the safety pilot hands back
-    await gcs.stream(0.4, vx=5.0)
-    assert horizontal_speed(vehicle) > 2.0
+    await gcs.stream_until(lambda: horizontal_speed(vehicle) > 2.0, vx=5.0)
 
 
 async def test_setpoint_during_spool_up_aborts_the_takeoff(sim):
@@ -197,19 +181,18 @@ async def test_setpoint_during_spool_up_aborts_the_takeoff(sim):
 async def test_timeout_bad_frame_or_non_finite_value_stop_it_and_the_ground_stops_descent(sim):
     vehicle, gcs = await sim(guid_timeout_s=0.5)
     await take_off(vehicle, gcs, 0.8)
-    await gcs.stream(0.4, vx=4.0)
+    await gcs.stream_until(lambda: horizontal_speed(vehicle) > 3.8, vx=4.0)
     await asyncio.sleep(0.25)  # silent, but within GUID_TIMEOUT: keeps going
     assert horizontal_speed(vehicle) > 3.0 and vehicle.setpoint_timeouts == 0
-    await until(lambda: horizontal_speed(vehicle) < 0.3, 2.0, "stop after GUID_TIMEOUT")
+    await until(lambda: horizontal_speed(vehicle) < 0.3, 5.0, "stop after GUID_TIMEOUT")
     assert vehicle.setpoint_timeouts == 1
 
     for bad in ({"frame": mav.MAV_FRAME_LOCAL_ENU}, {"vx": math.nan}):
-        await gcs.stream(0.4, vx=4.0)
-        assert horizontal_speed(vehicle) > 2.0
+        await gcs.stream_until(lambda: horizontal_speed(vehicle) > 2.0, vx=4.0)
         gcs.setpoint(**{"vx": 4.0, **bad})
         await asyncio.sleep(0.2)
         gcs.setpoint(**{"vx": 4.0, **bad})  # a stream of bad ones keeps it stopped
-        await until(lambda: horizontal_speed(vehicle) < 0.3, 2.0, f"stop on {bad}")
+        await until(lambda: horizontal_speed(vehicle) < 0.3, 5.0, f"stop on {bad}")
     outcomes = [r.outcome for r in vehicle.setpoints if not r.obeyed]
     assert outcomes == ["bad_frame"] * 2 + ["non_finite"] * 2
     assert not vehicle.landed
@@ -219,7 +202,7 @@ async def test_timeout_bad_frame_or_non_finite_value_stop_it_and_the_ground_stop
     await gcs.command(mav.MAV_CMD_SET_MESSAGE_INTERVAL, mav.MAVLINK_MSG_ID_GLOBAL_POSITION_INT,
                       20_000)
     await gcs.stream(0.4, vz=5.0)
-    await until(lambda: vehicle.landed, 1.0, "touchdown")
+    await until(lambda: vehicle.landed, 5.0, "touchdown")
     await gcs.stream(0.2, vz=5.0)
     assert vehicle.truth().altitude_m == 0.0
     assert min(s.altitude_m for s in vehicle.track) >= 0.0
@@ -290,9 +273,11 @@ async def test_set_mode_message_and_unknown_modes(sim):
     vehicle, gcs = await sim()
     mark = gcs.mark()
     gcs.ep.send(gcs.ep.mav.set_mode_encode(1, mav.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED, 4))
-    ack = await gcs.wait_for("COMMAND_ACK", after=mark)
-    assert ack.command == mav.MAVLINK_MSG_ID_SET_MODE  # ArduPilot acks it with the msg id
-    assert ack.result == mav.MAV_RESULT_ACCEPTED and vehicle.mode is CopterMode.GUIDED
+    # no COMMAND_ACK for the message: the heartbeat that follows at once is the answer
+    hb = await gcs.wait_for("HEARTBEAT", lambda m: m.custom_mode == 4, after=mark,
+                            timeout_s=0.5)
+    assert hb.custom_mode == 4 and vehicle.mode is CopterMode.GUIDED
+    assert gcs.since(mark, "COMMAND_ACK") == []
     ack = await gcs.command(mav.MAV_CMD_DO_SET_MODE, mav.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED, 99)
     assert ack.result == mav.MAV_RESULT_FAILED
     ack = await gcs.command(mav.MAV_CMD_DO_SET_MODE, 0, 5)  # no custom-mode flag
@@ -304,7 +289,7 @@ async def test_set_mode_message_and_unknown_modes(sim):
 
 
 async def test_gimbal_commands_are_recorded(sim):
-    vehicle, gcs = await sim()
+    vehicle, gcs = await sim(params={"MNT1_TYPE": 1.0})  # a mount configured
     gcs.ep.send(gcs.ep.mav.gimbal_manager_set_pitchyaw_encode(1, 1, 0, 0, -0.3, 0.2,
                                                               math.nan, math.nan))
     ack = await gcs.command(mav.MAV_CMD_DO_MOUNT_CONTROL, -20, 0, 10, 0, 0, 0,
