@@ -27,7 +27,7 @@ SIM_YAML = yaml.safe_load((ROOT / "configs" / "sim.yaml").read_text())
 FAST_SIM: dict[str, Any] = {
     "ekf_ready_s": 0.6,
     "takeoff_refuse_s": 0.6,
-}  # sim.params (the profile the paper's constants need) comes from configs/sim.yaml
+}  # the profile the paper's constants need: vehicle.params of configs/sim.yaml (flyer sets it)
 # Test flights are recorded (records.enabled is the default) under pytest's own temporary
 # folder, which it rotates, never into ./flights; set by the session fixture below.
 FLIGHTS_ROOT: list[Path] = []

@@ -43,6 +43,7 @@ def decide_phase(
     in_guided: bool,
     armed: bool,
     landed: bool,
+    params_ready: bool = True,
 ) -> Phase:
     """The phase from what the vehicle says and where the takeoff sequence is."""
     if not heartbeat_seen:
@@ -53,7 +54,7 @@ def decide_phase(
         if takeoff_sent and in_guided and armed:
             return Phase.TAKEOFF if landed else Phase.CLIMB
         return Phase.HOLD
-    if in_guided and armed and not landed:
+    if in_guided and armed and not landed and params_ready:
         return Phase.STEER
     return Phase.HOLD
 

@@ -118,6 +118,8 @@ class VehicleSession:
         )
         # every decoded packet, before any filtering (records, GCS forwarding); must not raise
         self.on_packet: Callable[[MAVLinkMessage, float], None] | None = None
+        # every PARAM_VALUE from the vehicle (flyer.vehicle.params.ParamClient); must not raise
+        self.on_param_value: Callable[[MAVLinkMessage, float], None] | None = None
         self.counters = SessionCounters()
         self._acks: dict[int, asyncio.Future[int]] = {}
         self._seen_texts: set[str] = set()
@@ -318,6 +320,10 @@ class VehicleSession:
             fut = self._acks.get(msg.command)
             if fut is not None and not fut.done() and msg.result != mav.MAV_RESULT_IN_PROGRESS:
                 fut.set_result(msg.result)
+        elif kind == "PARAM_VALUE":
+            if self.on_param_value is not None:
+                self.on_param_value(msg, t_rx_s)
+            return
         elif kind == "STATUSTEXT":
             text = msg.text if isinstance(msg.text, str) else str(msg.text)
             self.counters.statustexts.append(text)
@@ -485,7 +491,10 @@ class VehicleSession:
             )
             self.endpoint.send(msg)
             try:
-                return await asyncio.wait_for(fut, timeout_s)
+                # not wait_for: on 3.11 it can swallow a cancel that meets the answer
+                # (CPython gh-86296), and the task then never ends
+                async with asyncio.timeout(timeout_s):
+                    return await fut
             except TimeoutError:
                 continue
             finally:

@@ -221,7 +221,8 @@ def test_config_error_carries_the_lines() -> None:
         ({1: {}}, f"'1': unknown key (known here: {SECTIONS})"),
         ({"vehicle": {None: 1}}, "vehicle.None: unknown key (known here: link, autopilot, "
          "target_system, target_component, source_system, source_component, rate_hz, "
-         "heartbeat_hz, telemetry_hz, telemetry_timeout_s, max_range_m, auto_takeoff)"),
+         "heartbeat_hz, telemetry_hz, telemetry_timeout_s, max_range_m, auto_takeoff, params, "
+         "params_restore, params_timeout_s)"),
         ({"vehicle": {"link": ["sim"]}}, "vehicle.link: must be a link URL such as "
          "'udpin:0.0.0.0:14550', 'tcp:127.0.0.1:5760', 'serial:/dev/ttyUSB0:57600' or 'sim', "
          "got a list"),
@@ -314,7 +315,7 @@ def _dump(cfg: Config) -> dict[str, Any]:
     return cfg.model_dump(by_alias=True)
 
 
-def test_sim_is_the_defaults_plus_its_two_switches() -> None:
+def test_sim_is_the_defaults_plus_its_switches_and_profile() -> None:
     sim = load_config(REPO / "configs" / "sim.yaml")
     assert sim.vehicle.link == LinkUrl("sim")
     assert sim.vehicle.auto_takeoff.enabled is True
@@ -323,8 +324,11 @@ def test_sim_is_the_defaults_plus_its_two_switches() -> None:
     assert sim.safety.floor_m == 20
     want = _dump(Config())
     want["vehicle"]["auto_takeoff"]["enabled"] = True
-    # and, until flyer sets its own (vehicle.params), the vehicle's profile (issue 10)
-    want["sim"]["params"] = {"WPNAV_ACCEL": 800.0, "WPNAV_SPEED": 1300.0, "ANGLE_MAX": 4500.0}
+    # the parameter profile that lets the paper's constants fly (docs/config.md)
+    want["vehicle"]["params"] = {"WPNAV_SPEED": 1300.0, "WPNAV_ACCEL": 1000.0,
+                                 "ANGLE_MAX": 4500.0, "WPNAV_SPEED_UP": 500.0,
+                                 "WPNAV_SPEED_DN": 300.0, "GUID_OPTIONS": 4.0}
+    want["vehicle"]["params_restore"] = True
     assert _dump(sim) == want
 
 
