@@ -117,9 +117,13 @@ class Daemon:
     """flyer's ground station for one vehicle."""
 
     def __init__(
-        self, cfg: Config, *, link_url: LinkUrl | None = None, watch_terminal: bool = False
+        self, cfg: Config, *, link_url: LinkUrl | None = None, watch_terminal: bool = False,
+        turn_authority: bool = True,
     ) -> None:
         self.cfg = cfg
+        # fly within the vehicle's limits (flyer.mapping.authority); False only in the test
+        # that shows the stall it prevents
+        self.turn_authority = turn_authority
         self._watch_terminal = watch_terminal  # the kill key on flyer's own terminal
         self._link_override = link_url
         self.session: VehicleSession | None = None
@@ -374,6 +378,8 @@ class Daemon:
             dt_s, last_s = now_s - last_s, now_s
             self._enter(self._decide_phase())
             phase = self.phase
+            if self.turn_authority and self.params is not None:
+                controller.authority = self.params.authority  # new after each limits read
             out = controller.step(
                 TickInputs(
                     now_s=now_s,

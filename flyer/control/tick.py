@@ -17,6 +17,7 @@ import math
 from dataclasses import dataclass, replace
 
 from flyer.config import Config
+from flyer.mapping.authority import TurnAuthority
 from flyer.mapping.fixed_wing import fixed_wing_velocity
 from flyer.mapping.hands import make_hands_mapping
 from flyer.messages import AttitudeRef, PaddleSample, VehicleState, VelocityCommand
@@ -102,6 +103,9 @@ class Controller:
         self.speed_mps = c.speed_mps
         self.max_bank_rad = math.radians(c.max_bank_deg)
         self.max_pitch_rad = math.radians(c.max_pitch_deg)
+        # What the vehicle can fly (flyer.mapping.authority): speed, bank and pitch within
+        # its limits. None: the controller's own constants (a test's switch).
+        self.authority: TurnAuthority | None = None
         self.fence = Fence.INSIDE
         self._phase = Phase.WAITING
 
@@ -141,10 +145,16 @@ class Controller:
         climb_done = False
         zero = VelocityCommand(0.0, 0.0, 0.0, 0.0, now_s)
         if commanding:
+            a = self.authority
+            if a is None:
+                speed, bank, pitch, max_pitch = (self.speed_mps, self.max_bank_rad,
+                                                 ref.pitch_rad, self.max_pitch_rad)  # fmt: skip
+            else:  # a wider turn, a gentler climb: never a command the vehicle cannot fly
+                speed, bank = a.speed_mps, a.max_bank_rad
+                pitch, max_pitch = a.clip_pitch(ref.pitch_rad), a.max_pitch_rad
             cmd = fixed_wing_velocity(
-                ref.roll_rad, ref.pitch_rad, self.speed_mps, cfg.controller.yaw_gain,
-                self.max_bank_rad, self.max_pitch_rad, now_s,
-            )  # fmt: skip
+                ref.roll_rad, pitch, speed, cfg.controller.yaw_gain, bank, max_pitch, now_s
+            )
             alt_m = v.relative_alt_m
             if phase == Phase.CLIMB:
                 # Near the ground the horizontal speed grows with height (full speed at the
