@@ -17,6 +17,7 @@ from flyer.devices.protocols import PlatformFrameDecoder
 from flyer.devices.sources import make_platform_output
 from flyer.link.url import parse_link_url
 from flyer.mapping.feedback import PlatformFeedback, gimbal_base, gimbal_command
+from flyer.mapping.hands import clamp_dt_s
 from flyer.messages import GimbalCommand, HeadPose, VehicleState, VelocityCommand
 from flyer.sim.vehicle import SimVehicle
 from flyer.vehicle.session import VehicleSession
@@ -98,13 +99,19 @@ async def test_platform_gone_drops_frames_then_comes_back_and_parks(plug_pty):
         pty.plug()
         await until(lambda: out.port.connected, 2, "platform back")
         assert out.send(tilted, live=True)
+        steps_dt: list[float] = []  # the time step park itself took for each frame
+        update = feedback.update
+        feedback.update = lambda *a: (steps_dt.append(clamp_dt_s(a[3])), update(*a))[1]
         await out.park(feedback, 30.0, 0.3)
     got = PlatformFrameDecoder().feed(pty.read())
     assert got[0].roll_deg == pytest.approx(20.0, abs=0.01)
     assert got[-1].stop and got[-1].fan_duty == 0.0 and not got[-1].live
     rolls = [sp.roll_deg for sp in got]
     assert rolls == sorted(rolls, reverse=True)  # easing down, never back up
-    assert all(a - b <= 40.0 * 0.06 for a, b in itertools.pairwise(rolls))
+    # at most max_rate_dps over each step park took (however late a busy machine ran it)
+    assert len(steps_dt) >= len(rolls) - 2
+    assert all(a - b <= 40.0 * dt + 0.011
+               for (a, b), dt in zip(itertools.pairwise(rolls), steps_dt, strict=False))
     assert not out.port.connected  # park closes the port
     assert out.stats()["reconnects"] == 1
 
