@@ -186,7 +186,10 @@ async def test_diving_pilot_is_held_near_the_floor(fly, make_config, observe):
     print(f"diving pilot: lowest {lowest:.2f} m, floor {floor} m")
     assert lowest >= floor - 3.0
     assert lowest < floor  # it did dive below: the floor held it, not the pilot
-    # no failsafe was needed (a scripted pilot late only because the machine is busy is
-    # lost input for the daemon: then on exactly those ticks)
-    assert set(kinds(summary)) <= {"input_lost", "input_hover"}, summary["failsafes"]
+    # no failsafe was needed: a scripted pilot (or, in a whole-process stall of over 1 s,
+    # the telemetry) late only because the machine is busy is lost for the daemon, and
+    # then on exactly the ticks that saw it late
+    allowed = {"input_lost", "input_hover", "telemetry_lost"}
+    assert set(kinds(summary)) <= allowed, summary["failsafes"]
     seen.check_input_failsafes(summary)
+    seen.check_telemetry_failsafe(summary)
