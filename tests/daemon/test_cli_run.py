@@ -43,8 +43,10 @@ def test_run_for_a_duration_writes_the_summary(tmp_path):
                 "rtt_ms"):
         assert key in s
     assert 11.5 < s["duration_s"] < 14
-    # 30 Hz for 12 s, less the pause while the takeoff leaves the ground
-    assert 0.85 * 360 < s["commands_sent"] <= 365
+    # one setpoint a tick at most, 30 Hz for 12 s; none before GUIDED and none while the
+    # takeoff spools up and leaves the ground (ArduCopter: about 3 s), the rest streamed
+    assert s["commands_sent"] <= s["ticks"] <= 365
+    assert s["commands_sent"] > 0.5 * 360
     assert s["telemetry_messages"] > 300
     assert s["distance_flown_m"] > 20
     assert s["controller_mode"] == "attitude"

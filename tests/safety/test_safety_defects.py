@@ -108,7 +108,7 @@ async def test_position_silent_while_attitude_streams_is_blind_flight_and_hovers
     await asyncio.sleep(1.0)
     t_quiet = time.monotonic()
     for msg_id in (mav.MAVLINK_MSG_ID_LOCAL_POSITION_NED, mav.MAVLINK_MSG_ID_GLOBAL_POSITION_INT):
-        vehicle._set_interval(msg_id, 0.0, vehicle._clock())  # ATTITUDE keeps coming
+        vehicle.streams.set_interval(msg_id, 0.0, vehicle._clock())  # ATTITUDE keeps coming
     await asyncio.sleep(5.0)
     summary = await flight.finish()
     late = [r for r in vehicle.setpoints if r.t_rx_s > t_quiet + 3.0 + 0.5 and r.outcome == "ok"]

@@ -51,6 +51,7 @@ def _config(tmp_path: Path, port: int) -> tuple[Path, dict]:
     data = yaml.safe_load(SIM_YAML.read_text())
     data["vehicle"]["link"] = f"udpout:127.0.0.1:{port}"
     data["vehicle"]["auto_takeoff"]["enabled"] = False  # the peer is already flying
+    data["vehicle"]["params"] = {}  # it knows no parameters: flyer flies the config's limits
     data["feedback"]["gimbal"]["enabled"] = True
     data["records"]["root"] = str(tmp_path / "flights")
     data["logging"]["status_interval_s"] = 0.5
