@@ -12,6 +12,7 @@ from pymavlink.dialects.v20 import ardupilotmega as mav
 
 from flyer.daemon import Phase
 from flyer.messages import PaddleSample
+from flyer.safety.envelope import Fence
 from flyer.sim.vehicle import CopterMode
 
 
@@ -213,3 +214,31 @@ async def test_blackout_hovers_after_blind_hover_s_and_steers_within_a_tick_of_f
     assert sum(t_fresh < r.t_rx_s < t_fresh + 0.8 for r in hover) <= 1
     after = [r for r in vehicle.setpoints if r.t_rx_s > t_fresh][:5]
     assert sum(math.hypot(r.vx_mps, r.vy_mps) > 5.0 for r in after) >= 4
+
+
+async def test_the_fence_holds_around_home_when_the_ekf_origin_is_far(fly, make_config):
+    # item 5 through the daemon: powered up 150 m south of the field (the EKF origin),
+    # carried to home, a 160 m fence whose margin the figure-8 (up to 137 m from home)
+    # never enters. Centred on the origin, the fence would push from the start and the
+    # loop 60-100 m east of home would breach it (hypot(150, 60) = 161.6 m).
+    cfg = make_config(
+        sim={"carried_north_m": 150.0, "carried_east_m": 0.0},
+        safety={"geofence_radius_m": 160.0, "geofence_margin_m": 20.0,
+                "geofence_gain_per_s": 1.0},
+    )
+    flight = await fly(cfg)
+    vehicle = flight.vehicle
+    await flight.until(lambda: _steering(flight) and flight.daemon.takeoff.done, 40, "steer")
+    states = set()
+    for _ in range(400):  # 8 s: the fence's state each 20 ms, as the tick computed it
+        states.add(flight.daemon.controller.fence)
+        await asyncio.sleep(0.02)
+    summary = await flight.finish()
+    assert states == {Fence.INSIDE}, states
+    assert summary["failsafes"] == [], summary["failsafes"]
+    far = max(math.hypot(s.north_m, s.east_m) for s in vehicle.track)  # from home
+    assert 40.0 < far < 160.0
+    # the figure-8 is about home (loops of 32 m on the east-west line): a fence and a
+    # pilot on LOCAL_POSITION_NED's frame fly it 150 m south of home instead
+    assert min(s.north_m for s in vehicle.track) > -45.0
+
