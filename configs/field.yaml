@@ -51,8 +51,6 @@ vehicle:
   #   WPNAV_SPEED: 1300      # cm/s (stock 1000)
   #   WPNAV_ACCEL: 1000      # cm/s^2 (stock 250)
   #   ANGLE_MAX: 4500        # cdeg (stock 3000): see the thrust-to-weight above
-  #   WPNAV_SPEED_UP: 500    # cm/s (stock 250)
-  #   WPNAV_SPEED_DN: 300    # cm/s (stock 150)
   #   GUID_OPTIONS: 4        # IgnorePilotYaw: the safety pilot's yaw stick no longer overrides
   #                          # flyer's yaw rate in GUIDED (switch mode to take over)
   # params_restore: true     # stock values back when flyer exits (the pilot then flies stock)

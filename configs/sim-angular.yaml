@@ -29,8 +29,6 @@ vehicle:
     WPNAV_SPEED: 1300        # cm/s: above the 12 m/s of controller.speed_mps (stock 1000)
     WPNAV_ACCEL: 1000        # cm/s^2: 0.85 * 10 >= 8.2 m/s^2 (stock 250; 800 flew SITL's figure-8)
     ANGLE_MAX: 4500          # cdeg: 0.85 * g tan(45) >= 8.2 m/s^2 (stock 3000)
-    WPNAV_SPEED_UP: 500      # cm/s climb (stock 250)
-    WPNAV_SPEED_DN: 300      # cm/s descent (stock 150)
     GUID_OPTIONS: 4          # bit 2 IgnorePilotYaw: an RC yaw stick does not replace flyer's yaw rate
   params_restore: true       # the old values back on exit
   params_timeout_s: 10       # the profile not set and verified in this long (s): exit 2

@@ -20,8 +20,6 @@ vehicle:
     WPNAV_SPEED: 1300
     WPNAV_ACCEL: 1000
     ANGLE_MAX: 4500
-    WPNAV_SPEED_UP: 500
-    WPNAV_SPEED_DN: 300
     GUID_OPTIONS: 4
   params_restore: true
 

@@ -24,8 +24,6 @@ vehicle:
     WPNAV_SPEED: 1300        # cm/s (stock 1000): room above controller.speed_mps 12 m/s
     WPNAV_ACCEL: 1000        # cm/s^2 (stock 250): the 40 deg turn's 8.2 m/s^2 with 15 % spare
     ANGLE_MAX: 4500          # cdeg (stock 3000): g tan(45) = 9.8 m/s^2 of lean
-    WPNAV_SPEED_UP: 500      # cm/s (stock 250)
-    WPNAV_SPEED_DN: 300      # cm/s (stock 150)
     GUID_OPTIONS: 4          # bit 2 IgnorePilotYaw (ArduCopter/mode.h, ModeGuided::Option):
                              # SITL's RC yaw channel does not replace flyer's yaw rate
   params_restore: true       # SITL keeps its EEPROM (eeprom.bin): put the old values back

@@ -12,7 +12,7 @@ from flyer.sim.params import PARAM_DEFS
 
 STOCK = {d.name: float(d.default) for d in PARAM_DEFS}
 PROFILE = {"WPNAV_SPEED": 1300.0, "WPNAV_ACCEL": 1000.0, "ANGLE_MAX": 4500.0,
-           "WPNAV_SPEED_UP": 500.0, "WPNAV_SPEED_DN": 300.0, "GUID_OPTIONS": 4.0}
+           "GUID_OPTIONS": 4.0}
 TELEMETRY = mav.MAV_CMD_SET_MESSAGE_INTERVAL
 
 
