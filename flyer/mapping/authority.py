@@ -125,6 +125,8 @@ def _ceil_in(knob_value: float) -> str:
     if knob_value == 0:
         return "0"
     digits = 2 - math.floor(math.log10(abs(knob_value)))
+    if abs(digits) > 300:  # 10**digits would overflow: no one types such a value anyway
+        return f"{knob_value:.3g}"
     scale = 10.0**digits
     return f"{math.ceil(knob_value * scale - 1e-9) / scale:g}"
 

@@ -145,3 +145,10 @@ def test_any_limits_and_any_hands_stay_within(lim, speed, gain, bank_deg, pitch_
     assert 0.0 <= a.max_bank_rad <= math.radians(bank_deg) + eps
     # one line per binding bound, each naming its source
     assert len(binding_lines(a)) == sum(b.binds for b in a.bounds)
+
+
+def test_a_tiny_or_huge_limit_still_reads():
+    tiny = ardupilot(speed=5e-322)  # hypothesis found 5e-324 m/s overflowing the rounding
+    a = paper(tiny)
+    assert a.speed_mps == pytest.approx(5e-324) and binding_lines(a)
+    assert au._ceil_in(1e300) == "1e+300" and au._ceil_in(968.4) == "969"
