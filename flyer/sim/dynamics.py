@@ -181,7 +181,7 @@ class QuadDynamics:
     @property
     def lean_limited(self) -> bool:
         """The last step's acceleration was cut to g·tan(lean max)."""
-        return self._guided is not None and self._guided.braking_limited
+        return self._guided is not None and self._guided.lean_limited
 
     def _reset_guided(self) -> None:
         s = self.state

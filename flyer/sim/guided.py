@@ -256,7 +256,7 @@ class GuidedController:
     vel_err_n: float = 0.0
     vel_err_e: float = 0.0
     vel_err_d: float = 0.0
-    braking_limited: bool = False  # the last step's acceleration hit the lean limit
+    lean_limited: bool = False  # the last step's acceleration hit the lean limit
 
     def reset(self, n: float, e: float, d: float, vn: float, ve: float, vd: float) -> None:
         self.pos_n, self.pos_e, self.pos_d = n, e, d
@@ -337,7 +337,7 @@ class GuidedController:
         a_lean = GRAVITY_MPS2 * math.tan(lim.lean_max_rad)
         an_lim, ae_lim, limited = limit_accel_xy(self.vel_n, self.vel_e, an, ae, a_lean)
         self.limit_n, self.limit_e = (an, ae) if limited else (0.0, 0.0)
-        self.braking_limited = limited
+        self.lean_limited = limited
 
         # --- update_U_controller
         self.pos_err_d = self.pos_d - d

@@ -405,6 +405,15 @@ class SimVehicle(TelemetryMixin):
         self._dyn.hold()
         return True
 
+    def set_message_interval(self, msg_id: int, interval_s: float | None) -> None:
+        """As MAV_CMD_SET_MESSAGE_INTERVAL would (None: back to its group's rate; 0: off),
+        without a GCS: a fault hook (a message the vehicle stops sending)."""
+        self.streams.set_interval(msg_id, interval_s, self._clock())
+
+    def _set_interval(self, msg_id: int, interval_s: float, t: float) -> None:
+        """The old private name (tests/safety/test_safety_defects.py uses it)."""
+        self.streams.set_interval(msg_id, interval_s, t)
+
     def pause_telemetry(self, duration_s: float) -> None:
         """Send nothing at all for `duration_s` (downlink blackout); keep obeying."""
         self._paused_until_s = self._clock() + max(0.0, duration_s)

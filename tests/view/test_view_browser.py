@@ -41,7 +41,9 @@ def _tlog_positions(folder, system=1):
 
 
 def test_pages_load_connect_and_the_drone_moves_as_the_vehicle_flies(browser, make_config):
-    cfg = make_config()
+    # The tlog's LOCAL_POSITION_NED is about the EKF origin; until the page's reference is
+    # read about the same point (issue 10), the vehicle is armed where it got its first fix.
+    cfg = make_config(sim={"carried_north_m": 0.0, "carried_east_m": 0.0})
     flight = ThreadFlight(cfg, lambda d: attach_live_view(d, "127.0.0.1", 0)).start()
     errors: list[str] = []
     context = browser.new_context(viewport={"width": 960, "height": 540})
