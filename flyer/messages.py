@@ -133,3 +133,6 @@ class VehicleLimits:
     max_descent_mps: Limit
     max_yaw_rate_rps: Limit
     setpoint_timeout_s: Limit  # ArduPilot GUID_TIMEOUT; inf where not known
+    # horizontal jerk of the vehicle's shaping (ArduPilot PSC_JERK_XY; PX4's offboard
+    # velocity path has none): a steady turn needs a jerk of a * yaw rate
+    max_jerk_mps3: Limit = Limit(float("inf"), "none known")

@@ -37,6 +37,9 @@ _MAX_ANGLE_RAD = math.radians(89.0)  # flyer.mapping.fixed_wing bounds every ang
 # bound exists to avoid. 15 % keeps a 0.5 m/s error correctable at ArduCopter's default
 # velocity gain (PSC_VELXY_P 2: 1 m/s^2) on a 6-8 m/s^2 turn.
 ACCEL_SHARE = 0.85
+# The share of the commanded speed a steady turn keeps against the shaping's lag.
+SPEED_KEPT = 0.95
+_LAG_W_TAU = math.sqrt(1.0 / SPEED_KEPT**2 - 1.0)  # w * tau for that share: 0.33
 
 
 def _limit_value(x: float) -> float:
@@ -59,6 +62,7 @@ def effective_limits(vehicle: VehicleLimits, config: VehicleLimits) -> VehicleLi
         max_descent_mps=lower(vehicle.max_descent_mps, config.max_descent_mps),
         max_yaw_rate_rps=lower(vehicle.max_yaw_rate_rps, config.max_yaw_rate_rps),
         setpoint_timeout_s=lower(vehicle.setpoint_timeout_s, config.setpoint_timeout_s),
+        max_jerk_mps3=lower(vehicle.max_jerk_mps3, config.max_jerk_mps3),
     )
 
 
@@ -179,6 +183,24 @@ def turn_authority(
         need = math.atan(want_tan / share) if share else math.inf
         candidates.append((share * math.tan(min(lean_v, _MAX_ANGLE_RAD)), lean.knob,
                            lean.source, _lift(lean, need)))  # fmt: skip
+    # The jerk limit: in a steady turn the acceleration vector (g tan(phi)) rotates at the
+    # yaw rate g tan(phi) / v, so the vehicle's shaping must give a jerk of
+    # (g tan(phi))^2 / v; ArduCopter's PSC_JERK_XY (5 m/s^3 by default) caps it.
+    jerk = limits.max_jerk_mps3
+    j_max = _limit_value(jerk.value)
+    if math.isfinite(j_max) and v > 0:
+        need = (G_MPS2 * want_tan / share) ** 2 / v if share else math.inf
+        candidates.append((math.sqrt(share * j_max * v) / G_MPS2, jerk.knob, jerk.source,
+                           _lift(jerk, need)))  # fmt: skip
+    # The shaping's lag: ArduCopter's velocity shaping (AC_PosControl shape_vel_accel)
+    # follows a velocity step with the time constant WPNAV_ACCEL / PSC_JERK_XY (2 s at
+    # 10 m/s^2 and 5 m/s^3). A setpoint rotating at w is followed at 1 / sqrt(1 + (w tau)^2)
+    # of its length: keeping SPEED_KEPT of it bounds w <= sqrt(1 / SPEED_KEPT^2 - 1) / tau.
+    if math.isfinite(j_max) and math.isfinite(a_max) and j_max > 0 and v > 0:
+        w_max = _LAG_W_TAU / (a_max / j_max)
+        need_j = a_max * G_MPS2 * want_tan / (v * _LAG_W_TAU)
+        candidates.append((v * w_max / G_MPS2, jerk.knob, f"{jerk.source} with {accel.source}",
+                           _lift(jerk, need_j)))  # fmt: skip
     yaw = limits.max_yaw_rate_rps
     r_max = _limit_value(yaw.value)
     if math.isfinite(r_max):

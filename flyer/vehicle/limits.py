@@ -31,6 +31,7 @@ ARDUPILOT: dict[str, tuple[str, float]] = {
     "max_descent_mps": ("WPNAV_SPEED_DN", 100.0),  # cm/s
     "max_yaw_rate_rps": ("ATC_SLEW_YAW", CDEG_PER_RAD),  # cdeg/s
     "setpoint_timeout_s": ("GUID_TIMEOUT", 1.0),  # s
+    "max_jerk_mps3": ("PSC_JERK_XY", 1.0),  # m/s^3 (AC_PosControl's shaping)
 }
 PX4: dict[str, tuple[str, float]] = {
     "max_speed_mps": ("MPC_XY_VEL_MAX", 1.0),  # m/s
@@ -66,6 +67,7 @@ def config_limits(cfg: Config) -> VehicleLimits:
         max_descent_mps=key("max_descent_mps", s.max_descent_mps),
         max_yaw_rate_rps=key("max_yaw_rate_dps", s.max_yaw_rate_dps, DEG_PER_RAD),
         setpoint_timeout_s=none,
+        max_jerk_mps3=none,
     )
 
 
@@ -77,7 +79,11 @@ def vehicle_limits(
     out: dict[str, Limit] = {}
     missing = []
     for name in FIELDS:
-        param, per_si = limit_params(autopilot)[name]
+        entry = limit_params(autopilot).get(name)
+        if entry is None:  # the autopilot has no such limit (PX4 offboard: no jerk)
+            out[name] = getattr(fallback, name)
+            continue
+        param, per_si = entry
         raw = values.get(param)
         # a limit is a positive finite number; 0 or less would mean "cannot move"
         # (or, for some, "disabled"): not a bound flyer can fly within
