@@ -54,6 +54,8 @@ vehicle:
   #   ANGLE_MAX: 4500        # cdeg (stock 3000): see the thrust-to-weight above
   #   GUID_OPTIONS: 4        # IgnorePilotYaw: the safety pilot's yaw stick no longer overrides
   #                          # flyer's yaw rate in GUIDED (switch mode to take over)
+  #   PSC_JERK_XY: 20        # m/s^3 (stock 5): the velocity shaping's time constant is
+  #                          # WPNAV_ACCEL / PSC_JERK_XY; more jerk is harsher on the frame
   # params_restore: true     # stock values back when flyer exits (the pilot then flies stock)
 
 controller:

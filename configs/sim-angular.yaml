@@ -31,6 +31,7 @@ vehicle:
     WPNAV_ACCEL: 1000        # cm/s^2: 0.85 * 10 >= 8.2 m/s^2 (stock 250; 800 flew SITL's figure-8)
     ANGLE_MAX: 4500          # cdeg: 0.85 * g tan(45) >= 8.2 m/s^2 (stock 3000)
     GUID_OPTIONS: 4          # bit 2 IgnorePilotYaw: an RC yaw stick does not replace flyer's yaw rate
+    PSC_JERK_XY: 20          # m/s^3: the velocity shaping follows in WPNAV_ACCEL / PSC_JERK_XY s (stock 5: 2 s)
   params_restore: true       # the old values back on exit
   params_timeout_s: 10       # the profile not set and verified in this long (s): exit 2
 

@@ -21,6 +21,7 @@ vehicle:
     WPNAV_ACCEL: 1000
     ANGLE_MAX: 4500
     GUID_OPTIONS: 4
+    PSC_JERK_XY: 20
   params_restore: true
 
 controller:

@@ -26,6 +26,9 @@ vehicle:
     ANGLE_MAX: 4500          # cdeg (stock 3000): g tan(45) = 9.8 m/s^2 of lean
     GUID_OPTIONS: 4          # bit 2 IgnorePilotYaw (ArduCopter/mode.h, ModeGuided::Option):
                              # SITL's RC yaw channel does not replace flyer's yaw rate
+    PSC_JERK_XY: 20          # m/s^3 (stock 5): AC_PosControl's velocity shaping follows a
+                             # change in WPNAV_ACCEL / PSC_JERK_XY s: 2 s at 1000 and 5, too
+                             # slow for a turning setpoint (the turn authority bounds it)
   params_restore: true       # SITL keeps its EEPROM (eeprom.bin): put the old values back
   params_timeout_s: 10
 

@@ -90,4 +90,5 @@ async def test_without_turn_authority_the_strict_vehicle_stalls(make_config, aut
     below = sum(s < half for s in speeds) / len(speeds)
     print(f"stock, authority off: {100 * below:.0f} % of steering below {half} m/s, "
           f"p10 {_p10(speeds):.2f}")
-    assert below >= 0.20
+    # (21-24 % in the runs here; 15 % asserted so a loaded machine does not flap it)
+    assert below >= 0.15
