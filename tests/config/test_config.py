@@ -326,7 +326,8 @@ def test_sim_is_the_defaults_plus_its_switches_and_profile() -> None:
     want["vehicle"]["auto_takeoff"]["enabled"] = True
     # the parameter profile that lets the paper's constants fly (docs/config.md)
     want["vehicle"]["params"] = {"WPNAV_SPEED": 1300.0, "WPNAV_ACCEL": 1000.0,
-                                 "ANGLE_MAX": 4500.0, "GUID_OPTIONS": 4.0}
+                                 "ANGLE_MAX": 4500.0, "GUID_OPTIONS": 4.0,
+                                 "PSC_JERK_XY": 20.0}
     want["vehicle"]["params_restore"] = True
     assert _dump(sim) == want
 

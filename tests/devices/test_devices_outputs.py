@@ -187,7 +187,13 @@ async def test_the_vehicle_receives_the_gimbal_stream(protocol):
         for i in range(30):
             out.tick(cmd, head, i / 30, 1 / 30)
             await asyncio.sleep(1 / 60)
-        streaming = {"GIMBAL_MANAGER_SET_PITCHYAW", "MOUNT_CONTROL"}
+        if protocol == "mount_control":
+            # ArduCopter 4.6+ handles no MOUNT_CONTROL message (only DO_MOUNT_CONTROL and
+            # the gimbal manager): the legacy path reaches older firmware only
+            await until(lambda: vehicle.received["MOUNT_CONTROL"] >= 30, 2, "MOUNT_CONTROL")
+            assert out.commands_sent == 30 and not vehicle.gimbal
+            return
+        streaming = {"GIMBAL_MANAGER_SET_PITCHYAW"}
         await until(lambda: sum(r.via in streaming for r in vehicle.gimbal) >= 30, 2,
                     "gimbal records")  # fmt: skip
     finally:

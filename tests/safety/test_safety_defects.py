@@ -86,10 +86,11 @@ async def test_a_full_climb_stops_at_the_ceiling(fly, make_config):
     try:
         await flight.until(lambda: _steering(flight) and flight.daemon.takeoff.done, 30, "steer")
         level.cancel()
-        up = asyncio.create_task(_keep_hands(flight, 30.0, 30.0))  # pitch 30 deg: full climb
+        # pitch 30 deg (a full climb), roll 15 deg: circling inside the fence
+        up = asyncio.create_task(_keep_hands(flight, 45.0, 15.0))
         try:
-            await flight.until(lambda: vehicle.truth().altitude_m > ceiling_m - 4.0, 30, "climb")
-            await asyncio.sleep(6.0)  # and keep pulling up
+            await flight.until(lambda: vehicle.truth().altitude_m > ceiling_m - 8.0, 40, "climb")
+            await asyncio.sleep(10.0)  # and keep pulling up, braked towards the ceiling
         finally:
             up.cancel()
     finally:

@@ -11,7 +11,7 @@ from flyer.daemon import Phase
 from flyer.sim.params import PARAM_DEFS
 
 STOCK = {d.name: float(d.default) for d in PARAM_DEFS}
-PROFILE = {"WPNAV_SPEED": 1300.0, "WPNAV_ACCEL": 1000.0, "ANGLE_MAX": 4500.0,
+PROFILE = {"WPNAV_SPEED": 1300.0, "WPNAV_ACCEL": 1000.0, "ANGLE_MAX": 4500.0, "PSC_JERK_XY": 20.0,
            "GUID_OPTIONS": 4.0}
 TELEMETRY = mav.MAV_CMD_SET_MESSAGE_INTERVAL
 
@@ -53,10 +53,11 @@ async def test_profile_set_verified_before_arming_and_restored(fly, make_config)
     assert limits["max_yaw_rate_rps"] == {"value": round(math.radians(60), 4),
                                           "source": "ATC_SLEW_YAW=6000"}
     assert limits["setpoint_timeout_s"] == {"value": 3.0, "source": "GUID_TIMEOUT=3"}
-    # the paper's constants fit: 40 deg of bank, bound by the controller alone
+    assert limits["max_jerk_mps3"] == {"value": 20.0, "source": "PSC_JERK_XY=20"}
+    # the paper's constants nearly fit: 38.8 deg of the 40, bound by the shaping's lag
     ta = summary["turn_authority"]
-    assert ta["max_bank_deg"] == 40.0 and ta["speed_mps"] == 12.0
-    assert ta["bank_bound_by"] == "config controller.max_bank_deg=40"
+    assert ta["max_bank_deg"] == 38.8 and ta["speed_mps"] == 12.0
+    assert ta["bank_bound_by"] == "PSC_JERK_XY=20 with WPNAV_ACCEL=1000"
 
 
 async def test_limits_read_from_the_vehicle_land_in_vehicle_limits(fly, make_config):
@@ -78,7 +79,7 @@ async def test_limits_read_from_the_vehicle_land_in_vehicle_limits(fly, make_con
     ta = summary["turn_authority"]
     assert ta["speed_mps"] == 11.0 and ta["bank_bound_by"] == "WPNAV_ACCEL=250"
     lines = [e["event"] for e in logs if e["event"].startswith("turn authority:")]
-    accel = [line for line in lines if "WPNAV_ACCEL=250" in line]
+    accel = [line for line in lines if "bound by WPNAV_ACCEL=250" in line]
     assert len(accel) == 1 and "WPNAV_ACCEL >= 969 would lift it" in accel[0]
     assert len([e for e in logs if e["event"] == "vehicle limits"]) == 1
     # and in the flight folder: the events log
