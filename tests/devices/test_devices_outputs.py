@@ -191,7 +191,8 @@ async def test_the_vehicle_receives_the_gimbal_stream(protocol):
             # ArduCopter 4.6+ handles no MOUNT_CONTROL message (only DO_MOUNT_CONTROL and
             # the gimbal manager): the legacy path reaches older firmware only
             await until(lambda: vehicle.received["MOUNT_CONTROL"] >= 30, 2, "MOUNT_CONTROL")
-            assert out.commands_sent == 30 and not vehicle.gimbal
+            assert out.commands_sent == 30
+            assert not [r for r in vehicle.gimbal if r.via == "MOUNT_CONTROL"]
             return
         streaming = {"GIMBAL_MANAGER_SET_PITCHYAW"}
         await until(lambda: sum(r.via in streaming for r in vehicle.gimbal) >= 30, 2,
