@@ -58,6 +58,7 @@ SLOW_TELEMETRY = (
 LATLON_TO_M = 0.011131884502145034
 MAX_TEXTS = 100  # distinct STATUSTEXTs logged; more are only counted
 REJECT_EPISODE_END_S = 1.0  # plausible this long: a rejection episode is over
+TELEMETRY_ASK_ROUNDS = 10  # an unanswered SET_MESSAGE_INTERVAL is asked again, this often
 RADIO_SYSID, RADIO_COMPID = 51, 68  # a SiK radio's own RADIO_STATUS
 NOT_AUTOPILOT_TYPES = frozenset({
     mav.MAV_TYPE_GCS, mav.MAV_TYPE_GIMBAL, mav.MAV_TYPE_CAMERA, mav.MAV_TYPE_ADSB,
@@ -503,16 +504,34 @@ class VehicleSession:
         return None
 
     async def request_telemetry(self) -> None:
-        """Ask for the telemetry rates; fall back to REQUEST_DATA_STREAM if refused."""
+        """Ask for the telemetry rates; fall back to REQUEST_DATA_STREAM if refused.
+
+        ArduCopter streams nothing until asked (its SRn_ rates default to 0), so an ask
+        that got no answer (lost on a lossy radio) is asked again, never assumed."""
         fast_us = 1e6 / self.cfg.telemetry_hz
-        refused = 0  # a real refusal; no answer at all (a lost packet) is simply retried
-        for msg_id in TELEMETRY:
-            result = await self.command(mav.MAV_CMD_SET_MESSAGE_INTERVAL, msg_id, fast_us)
-            refused += result is not None and result != mav.MAV_RESULT_ACCEPTED
-        for msg_id, interval_us in SLOW_TELEMETRY:
-            await self.command(mav.MAV_CMD_SET_MESSAGE_INTERVAL, msg_id, interval_us)
-        if refused:
-            log.warning("SET_MESSAGE_INTERVAL refused, using REQUEST_DATA_STREAM", refused=refused)
+        pending = [(msg_id, fast_us) for msg_id in TELEMETRY] + list(SLOW_TELEMETRY)
+        refused = 0  # a real refusal; no answer at all (a lost packet) is asked again
+        for round_ in range(TELEMETRY_ASK_ROUNDS):
+            unanswered = []
+            for msg_id, interval_us in pending:
+                result = await self.command(mav.MAV_CMD_SET_MESSAGE_INTERVAL, msg_id, interval_us)
+                if result is None:
+                    unanswered.append((msg_id, interval_us))
+                elif result != mav.MAV_RESULT_ACCEPTED and msg_id in TELEMETRY:
+                    refused += 1
+            pending = unanswered
+            if not pending:
+                break
+            await asyncio.sleep(min(1.0 + round_, 5.0))
+        if pending:
+            names = [mav.mavlink_map[m].msgname if m in mav.mavlink_map else str(m)
+                     for m, _ in pending]  # fmt: skip
+            log.warning("SET_MESSAGE_INTERVAL unanswered: asking REQUEST_DATA_STREAM",
+                        messages=",".join(names))
+        if refused or pending:
+            if refused:
+                log.warning("SET_MESSAGE_INTERVAL refused, using REQUEST_DATA_STREAM",
+                            refused=refused)
             rate = round(self.cfg.telemetry_hz)
             # EXTENDED_STATUS carries SYS_STATUS, GPS_RAW, MEMINFO...: 2 Hz, not the fast rate
             for stream, hz in ((mav.MAV_DATA_STREAM_EXTRA1, rate),

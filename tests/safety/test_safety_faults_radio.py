@@ -142,10 +142,18 @@ TAKEOVER_LOSS_PCT = 25
 
 
 def _radio_config(make_config: Callable[..., Any], loss_pct: float, seed: int) -> Any:
-    return make_config(
+    cfg = make_config(
         vehicle={"link": "sim", "telemetry_hz": 10},  # configs/sim-radio.yaml's rate
         sim={"radio": {"enabled": True, "loss_pct": loss_pct, "seed": seed}},
     )
+    # The profile as the vehicle's stored parameters (SITL's defaults file), not set over
+    # the lossy link: these tests are about the link's loss, the profile's own retries
+    # over it are tests/vehicle's.
+    profile = dict(cfg.vehicle.params)
+    return cfg.model_copy(update={
+        "vehicle": cfg.vehicle.model_copy(update={"params": {}}),
+        "sim": cfg.sim.model_copy(update={"params": profile}),
+    })
 
 
 def _blackout(seconds: float) -> Callable[[Daemon, Observed], Any] | None:
