@@ -16,6 +16,13 @@ vehicle:
   link: sim                  # the embedded simulated vehicle
   auto_takeoff:
     enabled: true            # simulation only: flyer sets GUIDED, arms and takes off itself
+  params:                    # the profile of configs/sim.yaml (the reasons are there)
+    WPNAV_SPEED: 1300
+    WPNAV_ACCEL: 1000
+    ANGLE_MAX: 4500
+    GUID_OPTIONS: 4
+    PSC_JERK_XY: 20
+  params_restore: true
 
 controller:
   mode: attitude             # attitude | angular_velocity
@@ -62,3 +69,6 @@ feedback:
     pitch_max_deg: 30
     yaw_limit_deg: 90
     max_rate_dps: 180
+
+sim:                         # the simulated vehicle carries a gimbal (ArduCopter: MNT1_TYPE)
+  params: {MNT1_TYPE: 1}

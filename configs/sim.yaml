@@ -22,6 +22,19 @@ vehicle:
     climb_rate_mps: 5        # climb rate to it (m/s)
     ready_timeout_s: 10      # try arming anyway if the vehicle never reports ready (s)
     retry_interval_s: 0.5    # wait between refused arm/takeoff attempts (s)
+  # Parameter profile: set after connect, each verified by its PARAM_VALUE echo, before
+  # flyer arms or steers (docs/config.md). Appendix A's 40 deg coordinated turn at 12 m/s
+  # needs a lateral acceleration of g tan(40) = 8.2 m/s^2; ArduCopter's GUIDED allows
+  # WPNAV_ACCEL (stock 250 cm/s^2) and g tan(ANGLE_MAX) (stock 30 deg: 5.7 m/s^2), and
+  # flyer's turn authority uses 85 % of them (docs/mapping.md). This lets the paper fly:
+  params:
+    WPNAV_SPEED: 1300        # cm/s: above the 12 m/s of controller.speed_mps (stock 1000)
+    WPNAV_ACCEL: 1000        # cm/s^2: 0.85 * 10 >= 8.2 m/s^2 (stock 250; 800 flew SITL's figure-8)
+    ANGLE_MAX: 4500          # cdeg: 0.85 * g tan(45) >= 8.2 m/s^2 (stock 3000)
+    GUID_OPTIONS: 4          # bit 2 IgnorePilotYaw: an RC yaw stick does not replace flyer's yaw rate
+    PSC_JERK_XY: 20          # m/s^3: the velocity shaping follows in WPNAV_ACCEL / PSC_JERK_XY s (stock 5: 2 s)
+  params_restore: true       # the old values back on exit
+  params_timeout_s: 10       # the profile not set and verified in this long (s): exit 2
 
 controller:
   mode: attitude             # attitude ("Stabilize": hands are the wing) | angular_velocity ("Acro")
@@ -138,13 +151,18 @@ records:
 
 sim:                         # the simulated vehicle, used when vehicle.link is sim
   ekf_ready_s: 1             # it refuses to arm for this long after start (s)
-  takeoff_refuse_s: 1        # and refuses takeoff for this long after arming (s)
-  velocity_lag_s: 0.35       # first-order lag of its velocity controller (s)
-  max_accel_mps2: 5          # its acceleration limit (m/s^2)
+  takeoff_refuse_s: 0        # refuses takeoff this long after arming (s); ArduCopter: 0
+  velocity_lag_s: 0.35       # the course's fast simulation only (s); the vehicle flies ArduCopter's control
+  max_accel_mps2: 5          # the course's fast simulation only (m/s^2); the vehicle: WPNAV_ACCEL
   takeoff_speed_mps: 2.5     # its climb rate in a takeoff (m/s)
   home_lat_deg: 46.5191      # home position (deg): EPFL, Lausanne
   home_lon_deg: 6.5668
   home_alt_m: 400            # home altitude above sea level (m)
+  carried_north_m: 35        # carried this far north after its first GPS fix (EKF origin) (m)
+  carried_east_m: -20        # ... and east: LOCAL_POSITION_NED is about the origin, not home
+  # ArduCopter parameters at power-up (others stock), as a SITL defaults file would set
+  # them. Stock here: flyer's own profile (vehicle.params above) sets what the paper needs.
+  params: {}
   radio:                     # an emulated SiK radio between flyer and the vehicle
     enabled: false
     baud: 57600              # serial rate at each end

@@ -23,6 +23,7 @@ from typing import Annotated, Any, Literal
 
 import yaml
 from pydantic import (
+    AfterValidator,
     BaseModel,
     BeforeValidator,
     ConfigDict,
@@ -45,6 +46,20 @@ CEILING_MARGIN_M = 10.0
 # Keys on flyer's terminal beside safety.kill_key (flyer.safety.kill_switch).
 RELEASE_KEY = "r"
 RECENTRE_KEY = "c"
+# The simulated vehicle's ArduCopter parameters, what `sim.params` may name. Their defaults
+# and storage types are flyer/sim/params.py's table; tests/sim/test_params.py keeps the two
+# lists equal (the config imports nothing from flyer).
+SIM_STREAM_GROUPS = ("RAW_SENS", "EXT_STAT", "RC_CHAN", "POSITION", "EXTRA1", "EXTRA2",
+                     "EXTRA3", "PARAMS", "ADSB")
+SIM_PARAM_NAMES = frozenset(
+    """MAV_SYSID MAV_GCS_SYSID FRAME_CLASS FRAME_TYPE ARMING_CHECK DISARM_DELAY ANGLE_MAX
+    GUID_TIMEOUT GUID_OPTIONS PILOT_Y_RATE FS_GCS_ENABLE FS_GCS_TIMEOUT RTL_ALT RTL_SPEED
+    LAND_SPEED LAND_SPEED_HIGH LAND_ALT_LOW PILOT_TKOFF_ALT WPNAV_SPEED WPNAV_SPEED_UP
+    WPNAV_SPEED_DN WPNAV_ACCEL WPNAV_ACCEL_Z WPNAV_RADIUS WPNAV_JERK PSC_ANGLE_MAX PSC_JERK_XY
+    PSC_JERK_Z PSC_POSXY_P PSC_VELXY_P PSC_POSZ_P PSC_VELZ_P ATC_SLEW_YAW ATC_ACCEL_Y_MAX
+    ATC_ACCEL_R_MAX ATC_ACCEL_P_MAX ATC_RATE_Y_MAX ATC_INPUT_TC ATC_RATE_FF_ENAB ATC_ANG_YAW_P
+    MOT_SPOOL_TIME FENCE_ENABLE MNT1_TYPE""".split()
+) | {f"SR{port}_{group}" for port in range(3) for group in SIM_STREAM_GROUPS}
 # A config is a page of text; anything bigger is the wrong file (or /dev/zero).
 MAX_FILE_BYTES = 1 << 20
 
@@ -156,6 +171,29 @@ class AutoTakeoff(_Model):
     retry_interval_s: float = Field(0.5, gt=0, le=10)
 
 
+PARAM_NAME_MAX = 16  # MAVLink param_id is char[16] (flyer.vehicle.params checks the wire)
+_PARAM_NAME = re.compile(r"[A-Za-z0-9_]+\Z")
+_FLOAT32_MAX = 3.4028234663852886e38  # a PARAM_SET value is a float32
+
+
+def _param_name(name: str) -> str:
+    if not _PARAM_NAME.match(name):
+        raise PydanticCustomError(
+            "param_name", "a parameter name is letters, digits and _, got {got}",
+            {"got": _show(name)},
+        )
+    if len(name) > PARAM_NAME_MAX:
+        raise PydanticCustomError(
+            "param_name", "a parameter name has at most {n} characters, got {got} ({size})",
+            {"n": PARAM_NAME_MAX, "got": _show(name), "size": len(name)},
+        )
+    return name
+
+
+ParamName = Annotated[str, AfterValidator(_param_name)]
+ParamNumber = Annotated[float, Field(ge=-_FLOAT32_MAX, le=_FLOAT32_MAX)]
+
+
 class VehicleConfig(_Model):
     link: Link = Field(default_factory=lambda: LinkUrl("sim"))
     autopilot: Literal["ardupilot", "px4"] = "ardupilot"
@@ -170,6 +208,11 @@ class VehicleConfig(_Model):
     # plausibility: telemetry farther than this from home (m) is nonsense, rejected
     max_range_m: float = Field(10_000.0, gt=0, le=1_000_000)
     auto_takeoff: AutoTakeoff = Field(default_factory=AutoTakeoff)
+    # parameter profile: set after connect, each verified by its echo, before any arming
+    # or steering (flyer.vehicle.profile); restored on exit with params_restore
+    params: dict[ParamName, ParamNumber] = Field(default_factory=dict)
+    params_restore: bool = False
+    params_timeout_s: float = Field(10.0, gt=0, le=600)
 
 
 class ControllerConfig(_Model):
@@ -407,14 +450,33 @@ class SimConfig(_Model):
     """The embedded simulated vehicle (used when vehicle.link is `sim`)."""
 
     ekf_ready_s: float = Field(1.0, ge=0, le=120)
-    takeoff_refuse_s: float = Field(1.0, ge=0, le=60)
+    # ArduCopter accepts NAV_TAKEOFF right after arming: 0. A longer refusal is a fault to try.
+    takeoff_refuse_s: float = Field(0.0, ge=0, le=60)
     velocity_lag_s: float = Field(0.35, gt=0, le=5)
     max_accel_mps2: float = Field(5.0, gt=0, le=50)
     takeoff_speed_mps: float = Field(2.5, gt=0, le=10)
     home_lat_deg: float = Field(46.5191, ge=-90, le=90)
     home_lon_deg: float = Field(6.5668, ge=-180, le=180)
     home_alt_m: float = Field(400.0, ge=-500, le=9000)
+    # How far it was carried between its first GPS fix (the EKF origin, LOCAL_POSITION_NED's
+    # zero) and where it stands at start (home, set at arming): they differ on a real field.
+    carried_north_m: float = Field(35.0, ge=-10_000, le=10_000)
+    carried_east_m: float = Field(-20.0, ge=-10_000, le=10_000)
     radio: RadioConfig = Field(default_factory=RadioConfig)
+    # The vehicle's parameters at power-up, by ArduCopter name (SITL's defaults file);
+    # unnamed ones keep ArduCopter's defaults (flyer/sim/params.py, docs/simulation.md).
+    params: dict[str, float] = Field(default_factory=dict)
+
+    @field_validator("params")
+    @classmethod
+    def _known_params(cls, value: dict[str, float]) -> dict[str, float]:
+        bad = [name for name in value if name not in SIM_PARAM_NAMES]
+        if bad:
+            raise PydanticCustomError(
+                "unknown_param", "unknown ArduCopter parameter(s) {names} (docs/simulation.md "
+                "lists those the simulated vehicle has)", {"names": ", ".join(bad)},
+            )
+        return value
 
 
 class Config(_Model):
@@ -584,7 +646,7 @@ _ACCEPTS = {
 }
 
 # Raised by this module with the whole sentence, "got" included.
-_OWN_ERRORS = frozenset({"bank_too_steep", "pitch_too_steep", "link_type"})
+_OWN_ERRORS = frozenset({"bank_too_steep", "pitch_too_steep", "link_type", "param_name"})
 
 _BOUNDS = {
     "greater_than": ("gt", "must be greater than"),
@@ -622,7 +684,7 @@ def _describe(error: Any) -> str:
 
 
 def _problem(error: Any) -> str:
-    loc = tuple(error["loc"])
+    loc = tuple(item for item in error["loc"] if item != "[key]")  # a dict key's own error
     # invalid_key: the key itself is the last item, even when YAML made it an int.
     return f"{_path(loc, index_ints=error['type'] != 'invalid_key')}: {_describe(error)}"
 

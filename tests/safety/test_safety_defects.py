@@ -12,6 +12,7 @@ from pymavlink.dialects.v20 import ardupilotmega as mav
 
 from flyer.daemon import Phase
 from flyer.messages import PaddleSample
+from flyer.safety.envelope import Fence
 from flyer.sim.vehicle import CopterMode
 
 
@@ -85,10 +86,11 @@ async def test_a_full_climb_stops_at_the_ceiling(fly, make_config):
     try:
         await flight.until(lambda: _steering(flight) and flight.daemon.takeoff.done, 30, "steer")
         level.cancel()
-        up = asyncio.create_task(_keep_hands(flight, 30.0, 30.0))  # pitch 30 deg: full climb
+        # pitch 30 deg (a full climb), roll 15 deg: circling inside the fence
+        up = asyncio.create_task(_keep_hands(flight, 45.0, 15.0))
         try:
-            await flight.until(lambda: vehicle.truth().altitude_m > ceiling_m - 4.0, 30, "climb")
-            await asyncio.sleep(6.0)  # and keep pulling up
+            await flight.until(lambda: vehicle.truth().altitude_m > ceiling_m - 8.0, 40, "climb")
+            await asyncio.sleep(10.0)  # and keep pulling up, braked towards the ceiling
         finally:
             up.cancel()
     finally:
@@ -108,7 +110,7 @@ async def test_position_silent_while_attitude_streams_is_blind_flight_and_hovers
     await asyncio.sleep(1.0)
     t_quiet = time.monotonic()
     for msg_id in (mav.MAVLINK_MSG_ID_LOCAL_POSITION_NED, mav.MAVLINK_MSG_ID_GLOBAL_POSITION_INT):
-        vehicle._set_interval(msg_id, 0.0, vehicle._clock())  # ATTITUDE keeps coming
+        vehicle.streams.set_interval(msg_id, 0.0, vehicle._clock())  # ATTITUDE keeps coming
     await asyncio.sleep(5.0)
     summary = await flight.finish()
     late = [r for r in vehicle.setpoints if r.t_rx_s > t_quiet + 3.0 + 0.5 and r.outcome == "ok"]
@@ -213,3 +215,31 @@ async def test_blackout_hovers_after_blind_hover_s_and_steers_within_a_tick_of_f
     assert sum(t_fresh < r.t_rx_s < t_fresh + 0.8 for r in hover) <= 1
     after = [r for r in vehicle.setpoints if r.t_rx_s > t_fresh][:5]
     assert sum(math.hypot(r.vx_mps, r.vy_mps) > 5.0 for r in after) >= 4
+
+
+async def test_the_fence_holds_around_home_when_the_ekf_origin_is_far(fly, make_config):
+    # item 5 through the daemon: powered up 150 m south of the field (the EKF origin),
+    # carried to home, a 160 m fence whose margin the figure-8 (up to 137 m from home)
+    # never enters. Centred on the origin, the fence would push from the start and the
+    # loop 60-100 m east of home would breach it (hypot(150, 60) = 161.6 m).
+    cfg = make_config(
+        sim={"carried_north_m": 150.0, "carried_east_m": 0.0},
+        safety={"geofence_radius_m": 160.0, "geofence_margin_m": 20.0,
+                "geofence_gain_per_s": 1.0},
+    )
+    flight = await fly(cfg)
+    vehicle = flight.vehicle
+    await flight.until(lambda: _steering(flight) and flight.daemon.takeoff.done, 40, "steer")
+    states = set()
+    for _ in range(400):  # 8 s: the fence's state each 20 ms, as the tick computed it
+        states.add(flight.daemon.controller.fence)
+        await asyncio.sleep(0.02)
+    summary = await flight.finish()
+    assert states == {Fence.INSIDE}, states
+    assert summary["failsafes"] == [], summary["failsafes"]
+    far = max(math.hypot(s.north_m, s.east_m) for s in vehicle.track)  # from home
+    assert 40.0 < far < 160.0
+    # the figure-8 is about home (loops of 32 m on the east-west line): a fence and a
+    # pilot on LOCAL_POSITION_NED's frame fly it 150 m south of home instead
+    assert min(s.north_m for s in vehicle.track) > -45.0
+

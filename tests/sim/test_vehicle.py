@@ -8,7 +8,6 @@ assertions on rates and timing are deliberately loose.
 """
 
 import asyncio
-import contextlib
 import itertools
 import math
 import random
@@ -18,155 +17,21 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from pymavlink.dialects.v20 import ardupilotmega as mav
+from sim_gcs import (
+    FAST,
+    VELOCITY_YAW_RATE,
+    YAW_ANGLE_ONLY,
+    arm_when_ready,
+    horizontal_speed,
+    take_off,
+    until,
+)
 
 from flyer.config import SimConfig
-from flyer.link.mavlink import LinkError, MavlinkEndpoint
+from flyer.link.mavlink import LinkError
 from flyer.link.url import parse_link_url
 from flyer.sim.dynamics import Guidance, QuadDynamics
 from flyer.sim.vehicle import CopterMode, SimVehicle, serve_sim_vehicle
-
-FAST = SimConfig(
-    ekf_ready_s=0.2,
-    takeoff_refuse_s=0.2,
-    takeoff_speed_mps=6.0,
-    velocity_lag_s=0.15,
-    max_accel_mps2=10.0,
-)
-VELOCITY_YAW_RATE = 1479  # use vx vy vz and yaw rate (design section 3)
-YAW_ANGLE_ONLY = 7 | 448 | 2048  # velocity (zero) + yaw angle: ignore position, accel, yaw rate
-
-
-async def until(pred, timeout_s: float = 3.0, what: str = "condition") -> None:
-    loop = asyncio.get_running_loop()
-    end = loop.time() + timeout_s
-    while not pred():
-        if loop.time() > end:
-            raise AssertionError(f"{what} not reached within {timeout_s} s")
-        await asyncio.sleep(0.01)
-
-
-class Gcs:
-    """A minimal ground station on flyer's link layer, recording everything it receives."""
-
-    def __init__(self, url: str) -> None:
-        self.inbox: list = []
-        self.ep = MavlinkEndpoint(
-            parse_link_url(url),
-            source_system=255,
-            source_component=190,
-            on_message=lambda msg, t: self.inbox.append(msg),
-            name="test-gcs",
-        )
-        self._task: asyncio.Task | None = None
-
-    async def start(self) -> None:
-        await self.ep.open()
-        self._task = asyncio.create_task(self.ep.run())
-        self.heartbeat()
-
-    async def stop(self) -> None:
-        if self._task is not None:
-            self._task.cancel()
-            with contextlib.suppress(asyncio.CancelledError):
-                await self._task
-
-    def heartbeat(self) -> None:
-        self.ep.send(self.ep.mav.heartbeat_encode(mav.MAV_TYPE_GCS, mav.MAV_AUTOPILOT_INVALID,
-                                                  0, 0, 0))
-
-    def mark(self) -> int:
-        return len(self.inbox)
-
-    def since(self, mark: int, kind: str) -> list:
-        return [m for m in self.inbox[mark:] if m.get_type() == kind]
-
-    async def wait_for(self, kind: str, pred=lambda m: True, *, after: int = 0,
-                       timeout_s: float = 2.0):
-        found: list = []
-
-        def seen() -> bool:
-            found[:] = [m for m in self.since(after, kind) if pred(m)]
-            return bool(found)
-
-        await until(seen, timeout_s, kind)
-        return found[0]
-
-    async def command(self, command: int, *params: float, timeout_s: float = 1.0):
-        values = [float(p) for p in params] + [0.0] * (7 - len(params))
-        mark = self.mark()
-        self.ep.send(self.ep.mav.command_long_encode(1, 1, command, 0, *values))
-        return await self.wait_for("COMMAND_ACK", lambda m: m.command == command, after=mark,
-                                   timeout_s=timeout_s)
-
-    async def request(self, msg_id: int):
-        ack = await self.command(mav.MAV_CMD_REQUEST_MESSAGE, msg_id)
-        assert ack.result == mav.MAV_RESULT_ACCEPTED
-        name = mav.mavlink_map[msg_id].msgname
-        return await self.wait_for(name, after=len(self.inbox) - 1)
-
-    def setpoint(self, vx: float = 0.0, vy: float = 0.0, vz: float = 0.0,
-                 yaw_rate: float = 0.0, *, frame: int = mav.MAV_FRAME_BODY_NED,
-                 mask: int = VELOCITY_YAW_RATE, yaw: float = 0.0) -> None:
-        self.ep.send(self.ep.mav.set_position_target_local_ned_encode(
-            0, 1, 1, frame, mask, 0.0, 0.0, 0.0, vx, vy, vz, 0.0, 0.0, 0.0, yaw, yaw_rate
-        ))
-
-    async def stream(self, duration_s: float, rate_hz: float = 30.0, **setpoint) -> None:
-        for _ in range(max(1, round(duration_s * rate_hz))):
-            self.setpoint(**setpoint)
-            await asyncio.sleep(1.0 / rate_hz)
-
-
-@pytest.fixture
-async def sim():
-    """Factory: start a SimVehicle on loopback and a GCS connected to it."""
-    running: list = []
-
-    async def start(cfg: SimConfig = FAST, listen: str = "udpin", **options):
-        vehicle = SimVehicle(cfg, parse_link_url(f"{listen}:127.0.0.1:0"), **options)
-        task = asyncio.create_task(vehicle.run())
-        port = await asyncio.wait_for(vehicle.started(), 2.0)
-        client = "udpout" if listen == "udpin" else "tcp"
-        gcs = Gcs(f"{client}:127.0.0.1:{port}")
-        await gcs.start()
-        running.append((task, gcs))
-        return vehicle, gcs
-
-    yield start
-    for task, gcs in running:
-        await gcs.stop()
-        assert not task.done(), "the vehicle's run() ended by itself"
-        task.cancel()
-        with contextlib.suppress(asyncio.CancelledError):
-            await task
-
-
-async def arm_when_ready(gcs: Gcs, timeout_s: float = 3.0) -> None:
-    """Retry arming until the estimator lets it, as the daemon does."""
-    loop = asyncio.get_running_loop()
-    end = loop.time() + timeout_s
-    while (await gcs.command(mav.MAV_CMD_COMPONENT_ARM_DISARM, 1)).result != 0:
-        assert loop.time() < end, "never armed"
-        await asyncio.sleep(0.05)
-
-
-async def take_off(vehicle: SimVehicle, gcs: Gcs, altitude_m: float = 2.0) -> None:
-    ack = await gcs.command(mav.MAV_CMD_DO_SET_MODE, mav.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED,
-                            CopterMode.GUIDED)
-    assert ack.result == mav.MAV_RESULT_ACCEPTED
-    await arm_when_ready(gcs)
-    loop = asyncio.get_running_loop()
-    end = loop.time() + 3.0
-    while (await gcs.command(mav.MAV_CMD_NAV_TAKEOFF, 0, 0, 0, 0, 0, 0, altitude_m)).result:
-        assert loop.time() < end, "takeoff never accepted"
-        await asyncio.sleep(0.05)
-    await until(lambda: not vehicle.taking_off and vehicle.truth().altitude_m > altitude_m - 0.3,
-                4.0, "takeoff altitude")
-
-
-def horizontal_speed(vehicle: SimVehicle) -> float:
-    t = vehicle.truth()
-    return math.hypot(t.vn_mps, t.ve_mps)
 
 
 # ----------------------------------------------------------------- heartbeat, arming
@@ -203,7 +68,9 @@ async def test_arm_refused_until_estimator_ready_with_a_statustext_each_time(sim
         assert ack.result == mav.MAV_RESULT_FAILED
     await asyncio.sleep(0.05)
     texts = [m.text for m in gcs.since(mark, "STATUSTEXT")]
-    assert len([t for t in texts if t.startswith("PreArm:")]) == 2, texts
+    # a commanded arm says why with "Arm: " each time (AP_Arming::arm)
+    assert len([t for t in texts if t.startswith("Arm: ")]) == 2, texts
+    assert not [t for t in texts if t.startswith("PreArm:")], texts
     assert not vehicle.armed
 
     await asyncio.sleep(0.8)
@@ -249,7 +116,7 @@ async def test_takeoff_refused_silently_after_arming_then_accepted_and_climbs(si
     assert ack.result == mav.MAV_RESULT_ACCEPTED
     await until(lambda: not vehicle.taking_off, 4.0, "takeoff complete")
     assert vehicle.truth().altitude_m == pytest.approx(1.5, abs=0.2)
-    pos = await gcs.wait_for("GLOBAL_POSITION_INT", after=gcs.mark())
+    pos = await gcs.request(mav.MAVLINK_MSG_ID_GLOBAL_POSITION_INT)  # nothing streams unasked
     assert pos.relative_alt == pytest.approx(1500, abs=200)
     states = {m.landed_state for m in gcs.since(mark, "EXTENDED_SYS_STATE")}
     assert {mav.MAV_LANDED_STATE_ON_GROUND, mav.MAV_LANDED_STATE_TAKEOFF} <= states
@@ -269,7 +136,10 @@ async def test_body_ned_velocity_is_rotated_by_yaw_only_and_ignored_outside_guid
             break
     start = vehicle.truth()
     assert start.yaw_rad == pytest.approx(math.pi / 2, abs=0.05)
-    await gcs.stream(0.6, vx=4.0, vz=-1.0)  # vz is earth frame, down positive: climb
+    # vz is earth frame, down positive: climb
+    await gcs.stream_until(lambda: vehicle.truth().east_m - start.east_m > 1.2
+                           and vehicle.truth().altitude_m - start.altitude_m > 0.4,
+                           vx=4.0, vz=-1.0)
     end = vehicle.truth()
     assert end.east_m - start.east_m > 1.0
     assert abs(end.north_m - start.north_m) < 0.3
@@ -289,8 +159,7 @@ async def test_body_ned_velocity_is_rotated_by_yaw_only_and_ignored_outside_guid
     assert vehicle.setpoints[-1].outcome == "not_guided" and not vehicle.setpoints[-1].obeyed
 
     assert vehicle.set_mode_by_pilot(CopterMode.GUIDED)  # the safety pilot hands back
-    await gcs.stream(0.4, vx=5.0)
-    assert horizontal_speed(vehicle) > 2.0
+    await gcs.stream_until(lambda: horizontal_speed(vehicle) > 2.0, vx=5.0)
 
 
 async def test_setpoint_during_spool_up_aborts_the_takeoff(sim):
@@ -312,19 +181,18 @@ async def test_setpoint_during_spool_up_aborts_the_takeoff(sim):
 async def test_timeout_bad_frame_or_non_finite_value_stop_it_and_the_ground_stops_descent(sim):
     vehicle, gcs = await sim(guid_timeout_s=0.5)
     await take_off(vehicle, gcs, 0.8)
-    await gcs.stream(0.4, vx=4.0)
+    await gcs.stream_until(lambda: horizontal_speed(vehicle) > 3.8, vx=4.0)
     await asyncio.sleep(0.25)  # silent, but within GUID_TIMEOUT: keeps going
     assert horizontal_speed(vehicle) > 3.0 and vehicle.setpoint_timeouts == 0
-    await until(lambda: horizontal_speed(vehicle) < 0.3, 2.0, "stop after GUID_TIMEOUT")
+    await until(lambda: horizontal_speed(vehicle) < 0.3, 5.0, "stop after GUID_TIMEOUT")
     assert vehicle.setpoint_timeouts == 1
 
     for bad in ({"frame": mav.MAV_FRAME_LOCAL_ENU}, {"vx": math.nan}):
-        await gcs.stream(0.4, vx=4.0)
-        assert horizontal_speed(vehicle) > 2.0
+        await gcs.stream_until(lambda: horizontal_speed(vehicle) > 2.0, vx=4.0)
         gcs.setpoint(**{"vx": 4.0, **bad})
         await asyncio.sleep(0.2)
         gcs.setpoint(**{"vx": 4.0, **bad})  # a stream of bad ones keeps it stopped
-        await until(lambda: horizontal_speed(vehicle) < 0.3, 2.0, f"stop on {bad}")
+        await until(lambda: horizontal_speed(vehicle) < 0.3, 5.0, f"stop on {bad}")
     outcomes = [r.outcome for r in vehicle.setpoints if not r.obeyed]
     assert outcomes == ["bad_frame"] * 2 + ["non_finite"] * 2
     assert not vehicle.landed
@@ -334,7 +202,7 @@ async def test_timeout_bad_frame_or_non_finite_value_stop_it_and_the_ground_stop
     await gcs.command(mav.MAV_CMD_SET_MESSAGE_INTERVAL, mav.MAVLINK_MSG_ID_GLOBAL_POSITION_INT,
                       20_000)
     await gcs.stream(0.4, vz=5.0)
-    await until(lambda: vehicle.landed, 1.0, "touchdown")
+    await until(lambda: vehicle.landed, 5.0, "touchdown")
     await gcs.stream(0.2, vz=5.0)
     assert vehicle.truth().altitude_m == 0.0
     assert min(s.altitude_m for s in vehicle.track) >= 0.0
@@ -405,9 +273,11 @@ async def test_set_mode_message_and_unknown_modes(sim):
     vehicle, gcs = await sim()
     mark = gcs.mark()
     gcs.ep.send(gcs.ep.mav.set_mode_encode(1, mav.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED, 4))
-    ack = await gcs.wait_for("COMMAND_ACK", after=mark)
-    assert ack.command == mav.MAVLINK_MSG_ID_SET_MODE  # ArduPilot acks it with the msg id
-    assert ack.result == mav.MAV_RESULT_ACCEPTED and vehicle.mode is CopterMode.GUIDED
+    # no COMMAND_ACK for the message: the heartbeat that follows at once is the answer
+    hb = await gcs.wait_for("HEARTBEAT", lambda m: m.custom_mode == 4, after=mark,
+                            timeout_s=0.5)
+    assert hb.custom_mode == 4 and vehicle.mode is CopterMode.GUIDED
+    assert gcs.since(mark, "COMMAND_ACK") == []
     ack = await gcs.command(mav.MAV_CMD_DO_SET_MODE, mav.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED, 99)
     assert ack.result == mav.MAV_RESULT_FAILED
     ack = await gcs.command(mav.MAV_CMD_DO_SET_MODE, 0, 5)  # no custom-mode flag
@@ -419,7 +289,7 @@ async def test_set_mode_message_and_unknown_modes(sim):
 
 
 async def test_gimbal_commands_are_recorded(sim):
-    vehicle, gcs = await sim()
+    vehicle, gcs = await sim(params={"MNT1_TYPE": 1.0})  # a mount configured
     gcs.ep.send(gcs.ep.mav.gimbal_manager_set_pitchyaw_encode(1, 1, 0, 0, -0.3, 0.2,
                                                               math.nan, math.nan))
     ack = await gcs.command(mav.MAV_CMD_DO_MOUNT_CONTROL, -20, 0, 10, 0, 0, 0,
