@@ -1,10 +1,13 @@
 """The same 30 Hz rig under each setup, interleaved in rounds, ratios within each round.
 
 Setups (benchmarks.flyer_proc switches):
-- baseline: asyncio's standard loop, the link as it was (pymavlink's pack and parse,
-  asyncio's datagram transport);
-- uvloop_only: uvloop, the link as it was;
-- fastpath_only: asyncio's loop, the new link path (flyer.link.fastpack, frames, batches);
+- baseline: the code as it was before issue 13: asyncio's standard loop, the link as
+  it was (pymavlink's pack and parse, asyncio's datagram transport) and the wake-ups
+  as they were (`--wakeups old`: a reader wake-up per device chunk, the feedback's own
+  timer, `sleep_until`'s two a tick);
+- uvloop_only: uvloop, the rest as it was;
+- fastpath_only: asyncio's loop, the rest new (flyer.link.fastpack, frames, batches,
+  fewer wake-ups);
 - new: uvloop and the new path (what `flyer run` does by default);
 - new_realtime: the same with SCHED_FIFO (`flyer run --realtime`).
 Each round runs every setup once, in a rotated order, so a change of load on a shared
@@ -20,8 +23,8 @@ from benchmarks.stats import runs
 from benchmarks.tick import tick_run
 
 SETUPS: dict[str, tuple[str, ...]] = {
-    "baseline": ("--loop", "asyncio", "--codec", "pymavlink"),
-    "uvloop_only": ("--loop", "uvloop", "--codec", "pymavlink"),
+    "baseline": ("--loop", "asyncio", "--codec", "pymavlink", "--wakeups", "old"),
+    "uvloop_only": ("--loop", "uvloop", "--codec", "pymavlink", "--wakeups", "old"),
     "fastpath_only": ("--loop", "asyncio", "--codec", "fast"),
     "new": ("--loop", "uvloop", "--codec", "fast"),
     "new_realtime": ("--loop", "uvloop", "--codec", "fast", "--realtime"),
@@ -32,7 +35,9 @@ MEASURES = (("cpu_pct", "cpu_30hz_pct"), ("own_work_p99_ms", "own_work_p99_ms"),
             ("tick_to_write_p99_ms", "tick_to_write_p99_ms"),
             ("own_work_decide_p99_ms", "own_work_decide_p99_ms"),
             ("own_work_send_p99_ms", "own_work_send_p99_ms"),
-            ("cpu_sys_pct", "cpu_sys_30hz_pct"), ("wakeups_per_s", "wakeups_per_s"))  # fmt: skip
+            ("cpu_sys_pct", "cpu_sys_30hz_pct"), ("wakeups_per_s", "wakeups_per_s"),
+            ("paddle_to_setpoint_p50_ms", "paddle_to_setpoint_p50_ms"),
+            ("paddle_to_setpoint_p99_ms", "paddle_to_setpoint_p99_ms"))  # fmt: skip
 # (ratio name, numerator setup, denominator setup, measure)
 RATIOS = (
     ("ratio_cpu_30hz_new_over_baseline", "new", "baseline", "cpu_pct"),

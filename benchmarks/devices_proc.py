@@ -10,9 +10,31 @@ from __future__ import annotations
 import asyncio
 import json
 import sys
+import time
 
 from flyer.config import config_from_data
 from flyer.devices.simulated import SimulatedRig
+
+
+def _stamp_paddle_writes(rig: SimulatedRig) -> list[tuple[int, float]]:
+    """(sequence number, monotonic s) of each paddle frame written to the pty: with the
+    frame a setpoint used (benchmarks.flyer_proc), a paddle sample's latency to the
+    setpoint across the two processes (one CLOCK_MONOTONIC on Linux)."""
+    writes: list[tuple[int, float]] = []
+    fake = getattr(rig, "paddles", None)
+    if fake is None:
+        return writes
+    pty_write = fake.pty.write
+
+    def write(data: bytes) -> bool:
+        t_s = time.monotonic()  # before the write: flyer may read it before we stamp after
+        ok = bool(pty_write(data))
+        if ok and len(data) >= 4 and data[0] == 0xA5 and data[1] == 0x5A:  # frame v1
+            writes.append((data[3], t_s))
+        return ok
+
+    fake.pty.write = write
+    return writes
 
 
 async def _main(path: str) -> None:
@@ -24,6 +46,7 @@ async def _main(path: str) -> None:
     data["inputs"]["head"]["serial"]["device"] = "sim"
     data["feedback"]["platform"]["serial"]["device"] = "sim"
     rig = SimulatedRig(config_from_data(data), lambda _t: None)
+    writes = _stamp_paddle_writes(rig)
     paths = {role: rig.path(role) for role in ("paddles", "head", "platform")}
     print(json.dumps(paths), flush=True)
     loop = asyncio.get_running_loop()
@@ -35,7 +58,7 @@ async def _main(path: str) -> None:
         await task
     except asyncio.CancelledError:
         pass
-    print(json.dumps(rig.stats(), default=str), flush=True)
+    print(json.dumps({**rig.stats(), "paddle_writes": writes}, default=str), flush=True)
     rig.close()
 
 

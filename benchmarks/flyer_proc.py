@@ -8,14 +8,16 @@ line. The instruments are benchmark-only and cheap (one clock read and a list ap
 - the paddles' latest-value holder marks when the tick read a fresh sample;
 - the bytes-out hook marks when a setpoint's bytes (SET_POSITION_TARGET_LOCAL_NED, id 84)
   were written: own work = tick read the sample -> bytes written;
-- `sleep_until` marks the end of the tick's work.
+- the tick's wait for its next deadline (`Daemon._wait_deadline`) marks the end of its work.
 CPU is this process's `time.process_time()` (every thread) over each window.
 
 Switches for the comparison in one run (benchmarks.compare): `--loop asyncio|uvloop`
 (flyer.link.runtime, as `flyer run --loop`), `--codec pymavlink` (the link layer as it
 was: pymavlink's pack and parse, asyncio's datagram transport; `MavlinkEndpoint`
-with FAST_CODEC off in this process) and
-`--realtime` (SCHED_FIFO, as `flyer run --realtime`).
+with FAST_CODEC off in this process), `--wakeups old` (the wake-ups as they were: a
+reader wake-up per device chunk, the feedback's own timer, `sleep_until`'s two a tick;
+`Daemon.FEW_WAKEUPS` off), `--deadline auto|timerfd|two-stage` (the tick's wait:
+`Daemon.ONE_WAKE_DEADLINE`) and `--realtime` (SCHED_FIFO, as `flyer run --realtime`).
 """
 
 from __future__ import annotations
@@ -29,7 +31,7 @@ import sys
 import time
 from typing import Any
 
-import flyer.daemon as daemon_mod
+from flyer.clock import realtime_scheduled
 from flyer.config import load_config
 from flyer.daemon import Daemon, Phase, freeze_startup_objects
 from flyer.latency.stats import RollingStats
@@ -72,6 +74,11 @@ class Probe:
         self.send_start_s = math.nan
         self.decide_s: list[float] = []
         self.send_s: list[float] = []
+        # (paddle frame sequence number, setpoint bytes written): the frame each person's
+        # setpoint used, matched with the fake Birdly's write times (benchmarks.tick)
+        self.raw: Latest[Any] | None = None  # the paddle source's frames before calibration
+        self.sample_seq = -1
+        self.paddle_used: list[tuple[int, float]] = []
 
 
 class _Lateness(RollingStats):
@@ -101,8 +108,11 @@ class _StampedLatest(Latest[Any]):
     def fresh(self, now_s: float, max_age_s: float) -> Any:
         value = super().fresh(now_s, max_age_s)
         if value is not None:
-            self.probe.read_s = time.monotonic()
-            self.probe.sample_t_s = self.t_s
+            p = self.probe
+            p.read_s = time.monotonic()
+            p.sample_t_s = self.t_s
+            raw = p.raw.value if p.raw is not None else None
+            p.sample_seq = raw.seq if raw is not None else -1
         return value
 
 
@@ -119,6 +129,8 @@ class BenchDaemon(Daemon):
             if math.isfinite(p.read_s):
                 p.own_s.append(t_s - p.read_s)
                 p.age_s.append(t_s - p.sample_t_s)
+                if p.sample_seq >= 0:
+                    p.paddle_used.append((p.sample_seq, t_s))
                 if math.isfinite(p.send_start_s) and p.send_start_s >= p.read_s:
                     p.decide_s.append(p.send_start_s - p.read_s)
                     p.send_s.append(t_s - p.send_start_s)
@@ -130,14 +142,14 @@ def _instrument(d: BenchDaemon) -> Probe:
     p = d.probe = Probe()
     d.tick_lateness = _Lateness(p)
     d.paddles = _StampedLatest(p)
-    real_sleep_until = daemon_mod.sleep_until
+    real_wait = d._wait_deadline
 
-    async def sleep_until(deadline_s: float) -> None:
+    async def wait_deadline(timer: Any, deadline_s: float) -> None:
         if p.on and math.isfinite(p.tick_start_s):
             p.tick_total_s.append(time.monotonic() - p.tick_start_s)
-        await real_sleep_until(deadline_s)
+        await real_wait(timer, deadline_s)
 
-    daemon_mod.sleep_until = sleep_until  # the tick looks it up in the module each time
+    d._wait_deadline = wait_deadline  # type: ignore[method-assign]
     real_send = getattr(VehicleSession, "send_velocity", None)
     if real_send is not None:  # the stage split of own work (absent: no split, no harm)
 
@@ -199,7 +211,9 @@ async def _measure(args: argparse.Namespace) -> dict[str, Any]:
     stop = asyncio.Event()
     run = asyncio.create_task(d.run(stop))
     started_s = time.monotonic()
-    want = (Phase.STEER,) if args.wait_steer else (Phase.STEER, Phase.CLIMB, Phase.HOLD)
+    # without waiting for steer: a phase that streams setpoints and goes on streaming (HOLD
+    # comes before the takeoff, whose setpoints pause: a short window there counted none)
+    want = (Phase.STEER,) if args.wait_steer else (Phase.STEER, Phase.CLIMB)
     while d.phase not in want:
         if run.done() or time.monotonic() - started_s > args.start_timeout_s:
             stop.set()
@@ -215,6 +229,7 @@ async def _measure(args: argparse.Namespace) -> dict[str, Any]:
 
         prof = cProfile.Profile(time.thread_time)  # CPU of the main thread, not wall time
         prof.enable()
+    p.raw = getattr(d.paddle_source, "raw", None)  # serial paddles: frames with a seq
     p.on = True
     t0, c0, o0 = time.monotonic(), time.process_time(), d.tick_overruns
     s0, x0 = os.times().system, context_switches()
@@ -245,6 +260,7 @@ async def _measure(args: argparse.Namespace) -> dict[str, Any]:
         "start_to_measure_s": round(time.monotonic() - started_s, 3),
         "windows": windows,
         "setpoints_t_s": p.setpoints_t_s,
+        "paddle_used": p.paddle_used,
         "phase_at_end": str(d.phase),
         "summary": {k: summary.get(k) for k in SUMMARY_KEYS},
     }
@@ -301,6 +317,10 @@ def main() -> None:
     ap.add_argument("--loop", choices=runtime.LOOPS, default="uvloop")
     ap.add_argument("--codec", choices=("fast", "pymavlink"), default="fast")
     ap.add_argument("--realtime", action="store_true")
+    ap.add_argument("--wakeups", choices=("new", "old"), default="new")
+    # the tick's deadline (Daemon.ONE_WAKE_DEADLINE): auto (one wake-up under SCHED_FIFO,
+    # as flyer run), always one (timerfd), always sleep_until's two
+    ap.add_argument("--deadline", choices=("auto", "timerfd", "two-stage"), default="auto")
     ap.add_argument("--windows", type=int, default=3)
     ap.add_argument("--window-s", type=float, default=5.0)
     ap.add_argument("--start-timeout-s", type=float, default=30.0)
@@ -316,10 +336,19 @@ def main() -> None:
     logs.configure(os.environ.get("BENCH_LOG", "warning"), False)
     if args.codec == "pymavlink":
         MavlinkEndpoint.FAST_CODEC = False  # this process only: every link as it was
+    if args.wakeups == "old":
+        Daemon.FEW_WAKEUPS = False  # this process only: the wake-ups as they were
+    if args.deadline != "auto":
+        Daemon.ONE_WAKE_DEADLINE = args.deadline == "timerfd"
     realtime = runtime.request_realtime() if args.realtime else None
+    # what the tick's wait will be (the daemon decides at its first tick, in this thread)
+    one_wake = Daemon.ONE_WAKE_DEADLINE
+    if one_wake is None:
+        one_wake = Daemon.FEW_WAKEUPS and realtime_scheduled()
     loop_name = runtime.loop_factory(args.loop)[1]
     out = runtime.run(lambda: _measure(args), args.loop)
-    out["setup"] = {"loop": loop_name, "codec": args.codec,
+    out["setup"] = {"loop": loop_name, "codec": args.codec, "wakeups": args.wakeups,
+                    "deadline": "timerfd" if one_wake else "two-stage",
                     "realtime": realtime.granted if realtime else False,
                     "realtime_detail": realtime.detail if realtime else "not asked"}  # fmt: skip
     print(json.dumps(out, default=str), flush=True)

@@ -6,6 +6,7 @@ windows with their spread. Drift is counted over the whole span.
 
 from __future__ import annotations
 
+import bisect
 import math
 from typing import Any
 
@@ -40,6 +41,25 @@ def _drift(setpoints_t_s: list[float], rate_hz: float, span_s: float) -> dict[st
     }  # fmt: skip
 
 
+def paddle_latency_s(used: list[Any], writes: list[Any]) -> list[float]:
+    """A paddle frame's write by the fake Birdly -> the bytes of the setpoint that used it,
+    for each setpoint: `used` (seq, t written out) from flyer's process, `writes` (seq, t)
+    from the fakes'. The sequence number wraps at 256 (5 s at 50 Hz): the newest write of
+    that number before the setpoint is the frame."""
+    by_seq: dict[int, list[float]] = {}
+    for seq, t_s in writes:
+        by_seq.setdefault(int(seq), []).append(float(t_s))
+    out = []
+    for seq, t_out in used:
+        times = by_seq.get(int(seq))
+        if not times:
+            continue
+        i = bisect.bisect_right(times, t_out) - 1
+        if i >= 0:
+            out.append(t_out - times[i])
+    return out
+
+
 def summarise(out: dict[str, Any]) -> dict[str, Any]:
     """One run's figures: per-window percentiles -> median and spread."""
     ws = out.get("windows") or []
@@ -48,7 +68,13 @@ def summarise(out: dict[str, Any]) -> dict[str, Any]:
     rate = float(out["rate_hz"])
     span_s = sum(w["wall_s"] for w in ws)
     drift = _drift(out["setpoints_t_s"], rate, span_s)
+    fakes = dict(out.get("devices") or {})
+    latency_s = paddle_latency_s(out.get("paddle_used") or [], fakes.pop("paddle_writes", []))
     return {
+        # a paddle frame written -> the setpoint that used it, bytes out (both processes)
+        "paddle_to_setpoint_p50_ms": runs([_ms(latency_s, 50)] if latency_s else []),
+        "paddle_to_setpoint_p99_ms": runs([_ms(latency_s, 99)] if latency_s else []),
+        "paddle_to_setpoint_n": len(latency_s),
         "jitter_p50_ms": runs([_ms(w["lateness_s"], 50) for w in ws]),
         "jitter_p99_ms": runs([_ms(w["lateness_s"], 99) for w in ws]),
         "jitter_max_ms": runs([max(w["lateness_s"]) * 1e3 for w in ws if w["lateness_s"]]),
@@ -71,7 +97,7 @@ def summarise(out: dict[str, Any]) -> dict[str, Any]:
         "span_s": round(span_s, 3),
         "start_to_measure_s": out.get("start_to_measure_s"),
         "devices": (out.get("summary") or {}).get("devices"),
-        "fake_devices": out.get("devices"),
+        "fake_devices": fakes,
         "setup": out.get("setup"),
     }
 

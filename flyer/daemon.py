@@ -16,16 +16,17 @@ import math
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, ClassVar
 
 import structlog
 from pymavlink.dialects.v20 import ardupilotmega as mav
 
-from flyer.clock import sleep_until
+from flyer.clock import DeadlineTimer, realtime_scheduled, sleep_until
 from flyer.config import Config
 from flyer.control.tick import Controller, Phase, TickInputs, decide_phase
 from flyer.devices.gimbal import GimbalOutput, make_gimbal_output
 from flyer.devices.platform import PlatformOutput
+from flyer.devices.serial_device import DevicePort
 from flyer.devices.simulated import SimulatedRig, make_simulated_rig
 from flyer.devices.sources import (
     HeadSource,
@@ -113,8 +114,30 @@ def freeze_startup_objects() -> None:
     gc.freeze()
 
 
+def _tick_port(source: Any) -> DevicePort | None:
+    """The device port of a source whose samples the tick may read itself, or None (a
+    scripted pilot, a UDP head tracker, a joystick sampled on its own clock)."""
+    port = getattr(source, "tick_port", None)
+    if isinstance(port, DevicePort):
+        port.drained_by_owner = True
+        return port
+    return None
+
+
 class Daemon:
     """flyer's ground station for one vehicle."""
+
+    # Fewer wake-ups (issue 13): the tick reads the paddle and head ports itself (what is
+    # waiting, when it needs it) and sends the platform's frame from its own wake-up.
+    # False: the pattern before issue 13 (a reader wake-up per device chunk, a feedback
+    # timer of its own), kept as the bench's baseline (benchmarks.flyer_proc --wakeups old).
+    FEW_WAKEUPS: ClassVar[bool] = True
+    # The deadline in one wake-up (flyer.clock.DeadlineTimer) rather than sleep_until's
+    # early wake-up and fine sleep. None: only under SCHED_FIFO (`--realtime` granted). On
+    # a loaded machine without it the early wake-up absorbs the scheduler's delay: one
+    # wake-up at the deadline measured a 30 Hz jitter p99 of 1.2-10.7 ms against 0.6-0.9
+    # with the early one (docs/performance.md). The bench sets it either way.
+    ONE_WAKE_DEADLINE: ClassVar[bool | None] = None
 
     def __init__(
         self, cfg: Config, *, link_url: LinkUrl | None = None, watch_terminal: bool = False,
@@ -142,6 +165,11 @@ class Daemon:
         self.head_source: HeadSource | None = None
         self.platform_out: PlatformOutput | None = None
         self.gimbal_out: GimbalOutput | None = None
+        # ports the tick reads itself (FEW_WAKEUPS): the paddles' before its inputs, the
+        # head's before the gimbal
+        self._tick_paddle_port: DevicePort | None = None
+        self._tick_head_port: DevicePort | None = None
+        self._feedback_last_s = math.nan
         self.last_command: VelocityCommand | None = None
         self.phase = Phase.WAITING
         self.takeoff = TakeoffState()
@@ -207,7 +235,8 @@ class Daemon:
                 self._start_devices(tg)
                 tg.create_task(self._paddles_loop(), name="paddles")
                 tg.create_task(self._control_loop(), name="control")
-                tg.create_task(self._feedback_loop(), name="feedback")
+                if not self.FEW_WAKEUPS:  # else the tick sends the platform's frame
+                    tg.create_task(self._feedback_loop(), name="feedback")
                 tg.create_task(self._status_loop(), name="status")
                 if self.view is not None:
                     tg.create_task(self.view.run(), name="view")
@@ -340,6 +369,9 @@ class Daemon:
             tg.create_task(self.rig.run(), name="sim-devices")
         self.paddle_source = make_paddle_source(self.cfg, self._seen_state, self.rig)
         self.head_source = make_head_source(self.cfg, self.rig)
+        if self.FEW_WAKEUPS:  # before the ports open: they then never wake the loop
+            self._tick_paddle_port = _tick_port(self.paddle_source)
+            self._tick_head_port = _tick_port(self.head_source)
         if self.head_source is not None:
             tg.create_task(self.head_source.run(self.head), name="head")
         self.platform_out = make_platform_output(self.cfg, self.rig)
@@ -370,10 +402,28 @@ class Daemon:
         no_paddles = self.cfg.inputs.paddles.source == "none"
         px4 = self.cfg.vehicle.autopilot == "px4"
         period_s = 1.0 / self.cfg.vehicle.rate_hz
-        deadline = time.monotonic()
-        last_s = deadline
+        one_wake = self.ONE_WAKE_DEADLINE
+        if one_wake is None:
+            one_wake = self.FEW_WAKEUPS and realtime_scheduled()
+        timer = DeadlineTimer.open() if one_wake else None
+        try:
+            await self._tick_forever(timer, period_s, max_age_s, no_paddles, px4)
+        finally:
+            if timer is not None:
+                timer.close()
+
+    async def _tick_forever(
+        self, timer: DeadlineTimer | None, period_s: float, max_age_s: float,
+        no_paddles: bool, px4: bool,
+    ) -> None:  # fmt: skip
+        s = self.session
+        assert s is not None
         controller = self.controller
+        paddle_port, head_port = self._tick_paddle_port, self._tick_head_port
+        deadline = last_s = time.monotonic()
         while True:
+            if paddle_port is not None:
+                paddle_port.drain()  # what the paddles sent since the last tick
             now_s = time.monotonic()
             dt_s, last_s = now_s - last_s, now_s
             self._enter(self._decide_phase())
@@ -407,10 +457,14 @@ class Daemon:
             if out.climb_done and not self.takeoff.done:
                 self.takeoff.done = True
                 log.info("takeoff complete", alt_m=round(s.relative_alt_m, 1))
+            if head_port is not None:
+                head_port.drain()
             if self.gimbal_out is not None and phase != Phase.WAITING:
                 # After the setpoint: the camera on the newest command, plus the head.
                 head = self.head.fresh(now_s, self.cfg.inputs.head.max_age_s)
                 self.gimbal_out.tick(self.last_command, head, now_s, dt_s)
+            if self.FEW_WAKEUPS:  # the platform's frame, from this wake-up, after the setpoint
+                self._feedback_step(time.monotonic())
             self.flight.update(s.state(), flying=phase == Phase.STEER)
             self.ticks += 1
             deadline += period_s
@@ -419,8 +473,16 @@ class Daemon:
                 # shorter is caught up, so no tick is lost and the rate does not drift.
                 self.tick_overruns += 1
                 deadline = time.monotonic() + period_s
-            await sleep_until(deadline)
+            await self._wait_deadline(timer, deadline)
             self.tick_lateness.add(time.monotonic() - deadline)
+
+    async def _wait_deadline(self, timer: DeadlineTimer | None, deadline_s: float) -> None:
+        """Until the next tick's deadline: one wake-up on the timerfd, or sleep_until's
+        early one and its fine sleep."""
+        if timer is not None:
+            await timer.wait_until(deadline_s)
+        else:
+            await sleep_until(deadline_s)
 
     def _report_failsafes(self) -> None:
         """One log line when a failsafe starts and one when it ends, never per tick."""
@@ -496,19 +558,26 @@ class Daemon:
         assert s is not None
         period_s = 1.0 / self.cfg.vehicle.rate_hz
         # half a period out of step with the control tick: never wake at the same time
-        deadline = last_s = time.monotonic() + period_s / 2
+        deadline = self._feedback_last_s = time.monotonic() + period_s / 2
         await asyncio.sleep(period_s / 2)
         while True:
-            now_s = time.monotonic()
-            dt_s, last_s = now_s - last_s, now_s
-            healthy = self._have_telemetry(now_s)
-            frame = self.platform.update(s.state() if healthy else None, healthy, now_s, dt_s)
-            self.feedback.put(frame, now_s)
-            if self.platform_out is not None:
-                self.platform_out.send(frame, live=healthy)
-            self._record("feedback", frame)  # thinned to 10 Hz by the recorder
+            self._feedback_step(time.monotonic())
             deadline += period_s
             await asyncio.sleep(max(0.0, deadline - time.monotonic()))
+
+    def _feedback_step(self, now_s: float) -> None:
+        """One platform and fan frame from the vehicle's motion (its own loop or the tick)."""
+        s = self.session
+        assert s is not None
+        last_s = self._feedback_last_s
+        dt_s = now_s - last_s if math.isfinite(last_s) else 1.0 / self.cfg.vehicle.rate_hz
+        self._feedback_last_s = now_s
+        healthy = self._have_telemetry(now_s)
+        frame = self.platform.update(s.state() if healthy else None, healthy, now_s, dt_s)
+        self.feedback.put(frame, now_s)
+        if self.platform_out is not None:
+            self.platform_out.send(frame, live=healthy)
+        self._record("feedback", frame)  # thinned to 10 Hz by the recorder
 
     async def _telemetry_request_loop(self) -> None:
         """Ask for telemetry after the first heartbeat, and again after a vehicle reboot."""

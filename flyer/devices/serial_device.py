@@ -11,6 +11,9 @@ every one obeys the same rules:
   path now names another device (a /dev/serial/by-id symlink re-pointed) is reopened;
 - one log line when it goes (lost, silent, cannot open) and one when it is back: per
   episode, never at the tick rate;
+- an owner that reads the port on its own clock (the control tick, issue 13: one read
+  a tick instead of a wake-up of the loop per chunk) sets `drained_by_owner` before the
+  port opens and calls `drain()`; the port then never wakes the loop for data;
 - writes never queue: a device that is gone or not draining drops the frame (counted),
   because a stale platform setpoint delivered late is worse than none.
 
@@ -26,6 +29,7 @@ import asyncio
 import contextlib
 import math
 import os
+import select
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -84,6 +88,9 @@ class DevicePort:
         self.writable = writable
         self.expect_data = expect_data  # False: an output device, silence is normal
         self.stats = PortStats()
+        # the owner calls drain() on its own clock; no reader wake-up per chunk
+        self.drained_by_owner = False
+        self._poller: select.poll | None = None  # drain()'s readiness check
         self._on_data = on_data
         self._on_lost = on_lost
         self._fd: int | None = None
@@ -163,8 +170,11 @@ class DevicePort:
                 return "permission denied (is the user in the 'dialout' group?)"
             return text.splitlines()[0] if text else type(exc).__name__
         self._fd = fd
-        loop = asyncio.get_running_loop()
-        loop.add_reader(fd, self._readable)
+        if self.drained_by_owner:
+            self._poller = select.poll()
+            self._poller.register(fd, select.POLLIN | select.POLLPRI)
+        else:
+            asyncio.get_running_loop().add_reader(fd, self._readable)
         self._opened_s = time.monotonic()
         self._silent = False
         self._pending = b""
@@ -178,6 +188,7 @@ class DevicePort:
         loop.remove_reader(fd)
         loop.remove_writer(fd)
         self._pending = b""
+        self._poller = None
         port, self._serial = self._serial, None
         with contextlib.suppress(Exception):
             if port is not None:
@@ -203,32 +214,43 @@ class DevicePort:
             self._on_lost()
 
     # ------------------------------------------------------------------ I/O
-    def _readable(self) -> None:
+    def _readable(self) -> bool:
+        """One read; True when it read something (more may be waiting)."""
         fd = self._fd
         if fd is None:
-            return
+            return False
         try:
             data = os.read(fd, READ_BYTES)
         except (BlockingIOError, InterruptedError):
-            return
+            return False
         except OSError as exc:
             self._drop(exc.strerror or str(exc))
-            return
+            return False
         if not data:
             self._drop("end of file (device closed)")
-            return
+            return False
         now_s = time.monotonic()
         self.last_data_s = now_s
         self.stats.bytes_in += len(data)
-        if self._on_data is None:
-            return
-        try:
-            self._on_data(data, now_s)
-        except Exception:  # a decoder bug must not take the port down
-            self.stats.handler_errors += 1
-            if not self._said_handler_error:
-                self._said_handler_error = True
-                log.exception("device data handler failed", device=self.name)
+        if self._on_data is not None:
+            try:
+                self._on_data(data, now_s)
+            except Exception:  # a decoder bug must not take the port down
+                self.stats.handler_errors += 1
+                if not self._said_handler_error:
+                    self._said_handler_error = True
+                    log.exception("device data handler failed", device=self.name)
+        return True
+
+    def drain(self) -> None:
+        """Read everything waiting now (the owner's clock, `drained_by_owner`), until the
+        OS has nothing more: the same handling as a wake-up's read, stamped with the time
+        of this read. (A pty hands over at most 4095 bytes a read; what the kernel
+        moves in later is read at the next drain.) It reads only a port the OS says is
+        readable, as a wake-up would: a serial port in raw mode (VMIN 0) reads 0 bytes when
+        nothing waits, which on a readable port means the device closed."""
+        while self._poller is not None and self._poller.poll(0) and self._readable():
+            pass
 
     def write(self, data: bytes) -> bool:
         """Write a whole frame now, or drop it (counted): never queue behind a stalled device."""

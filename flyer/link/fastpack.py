@@ -16,7 +16,9 @@ so the reflected CRC is crc_hqx over bit-reversed bytes, bit-reversed back.
 from __future__ import annotations
 
 import binascii
+import functools
 import hashlib
+import operator
 import struct
 from typing import Any
 
@@ -53,7 +55,7 @@ class FastPacker:
     (SET_POSITION_TARGET_LOCAL_NED, GIMBAL_MANAGER_SET_PITCHYAW, ...).
     """
 
-    __slots__ = ("crc_extra", "msgid", "payload_len", "struct")
+    __slots__ = ("crc_extra", "fields", "msgid", "payload_len", "struct")
 
     def __init__(self, msg_class: type[mavlink2.MAVLink_message]) -> None:
         if any(n != 1 for n in msg_class.lengths) or "char" in msg_class.fieldtypes:
@@ -65,6 +67,13 @@ class FastPacker:
         # header (magic, len, incompat, compat, seq, sysid, compid, msgid 24 bits) + payload
         self.struct = struct.Struct("<BBBBBBBHB" + fmt.lstrip("<"))
         self.payload_len = msg_class.unpacker.size
+        names = list(msg_class.ordered_fieldnames)  # wire order, extensions last
+        self.fields = operator.attrgetter(*names) if len(names) > 1 else (
+            lambda msg, _n=names[0]: (getattr(msg, _n),))
+
+    def pack_message(self, mav: mavlink2.MAVLink, msg: mavlink2.MAVLink_message) -> bytes:
+        """`msg.pack(mav)`'s bytes (this packer's message type), without its machinery."""
+        return self.pack(mav, *self.fields(msg))
 
     def pack(self, mav: mavlink2.MAVLink, *wire_fields: Any) -> bytes:
         """The frame, with `mav`'s sequence number and signing (as `msg.pack(mav)`).
@@ -103,6 +112,16 @@ def sign(frame: bytes, signing: mavlink2.MAVLinkSigning) -> bytes:
     frame += hashlib.sha256(key + frame).digest()[:6]
     signing.timestamp += 1
     return frame
+
+
+@functools.cache
+def packer_for(msg_class: type[mavlink2.MAVLink_message]) -> FastPacker | None:
+    """The packer of a flat message type (made once), None for one with arrays or strings
+    (pymavlink packs those)."""
+    try:
+        return FastPacker(msg_class)
+    except ValueError:
+        return None
 
 
 SETPOINT_LOCAL_NED = FastPacker(mavlink2.MAVLink_set_position_target_local_ned_message)

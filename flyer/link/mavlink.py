@@ -30,7 +30,7 @@ from typing import Any, ClassVar
 import structlog
 from pymavlink.dialects.v20 import ardupilotmega as mavlink2
 
-from flyer.link.fastpack import pack_velocity_setpoint
+from flyer.link.fastpack import pack_velocity_setpoint, packer_for
 from flyer.link.frames import FrameParser, LazyMessage, ParseResult
 from flyer.link.url import LinkUrl
 
@@ -240,8 +240,9 @@ class MavlinkEndpoint:
         if write is None:
             self.stats.send_dropped += 1
             return False
-        try:
-            data = msg.pack(self.mav)
+        packer = packer_for(type(msg)) if self.FAST_CODEC else None
+        try:  # a flat message (the gimbal's, heartbeat, TIMESYNC) without pymavlink's pack
+            data = packer.pack_message(self.mav, msg) if packer else msg.pack(self.mav)
         except (struct.error, ValueError, TypeError):  # a field out of its wire range
             self.stats.send_errors += 1
             return False

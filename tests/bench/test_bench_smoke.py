@@ -84,6 +84,8 @@ def test_bench_smoke_writes_every_figure(tmp_path):
     ran = result["details"]["compare"]["setups_ran"]
     setups = {name: fig["setup"] for name, fig in ran.items()}
     assert setups["baseline"]["loop"] == "asyncio" and setups["baseline"]["codec"] == "pymavlink"
+    assert setups["baseline"]["wakeups"] == "old" and setups["baseline"]["deadline"] == "two-stage"
+    assert setups["new"]["wakeups"] == "new"
     assert setups["new"]["loop"] == "uvloop" and setups["new"]["codec"] == "fast"
     assert setups["uvloop_only"]["loop"] == "uvloop"
     assert setups["fastpath_only"]["codec"] == "fast"

@@ -11,7 +11,7 @@ import structlog
 import yaml
 from devices_helpers import Streamer, until
 
-from flyer.daemon import Phase
+from flyer.daemon import Daemon, Phase
 from flyer.devices.protocols import encode_paddle_frame
 from flyer.mapping.feedback import gimbal_base, gimbal_command
 from flyer.mapping.hands import clamp_dt_s
@@ -34,7 +34,15 @@ def record_calls(obj, name):
     return calls
 
 
-async def test_sim_devices_fly_through_every_device_path(fly, make_config):
+@pytest.mark.parametrize(("few_wakeups", "one_wake"), [(True, None), (True, True), (False, False)],
+                         ids=["tick-reads", "tick-reads-one-wake", "wakeups-as-before"])
+async def test_sim_devices_fly_through_every_device_path(fly, make_config, monkeypatch,
+                                                         few_wakeups, one_wake):
+    # the tick reading the ports and sending the platform's frame itself (flyer's way), with
+    # its deadline in one wake-up (a timerfd, as under SCHED_FIFO) or sleep_until's two, and
+    # the wake-ups as before issue 13 (the bench's baseline): the same flight every way
+    monkeypatch.setattr(Daemon, "FEW_WAKEUPS", few_wakeups)
+    monkeypatch.setattr(Daemon, "ONE_WAKE_DEADLINE", one_wake)
     cfg = make_config(**SIM_DEVICES)  # configs/sim-devices.yaml on the test's vehicle
     flight = await fly(cfg)
     d, vehicle = flight.daemon, flight.vehicle
@@ -58,6 +66,9 @@ async def test_sim_devices_fly_through_every_device_path(fly, make_config):
     assert 0.9 * rig["ahrs"]["lines_out"] - 5 <= dev["head"]["frames_in"] > 0, rig
     assert dev["head"]["rejected"] == {}
     assert dev["platform"]["frames_out"] >= len(feedback_calls) > 0
+    if few_wakeups:  # the ports never woke the loop: the tick read them
+        assert d._tick_paddle_port is d.paddle_source.port and d.paddle_source.port.drained_by_owner
+        assert d._tick_head_port is d.head_source.port and d.head_source.port.drained_by_owner
     assert summary["distance_flown_m"] > 40 and summary["min_altitude_m"] >= 18.0
 
     # Platform: what the fake platform read off the pty is what the feedback transform

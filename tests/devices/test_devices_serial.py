@@ -276,3 +276,42 @@ def unused_udp_port():
     with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
         s.bind(("127.0.0.1", 0))
         return s.getsockname()[1]
+
+
+async def test_a_port_drained_by_its_owner_reads_only_when_asked(plug_pty):
+    """The control tick's way (issue 13): the port never wakes the loop for data; drain()
+    takes everything waiting, newest frame last, and notices an unplugged cable."""
+    pty = plug_pty("paddles").plug()
+    cfg = config(paddles={"source": "serial", "serial": {"device": str(pty.link)}})
+    source = make_paddle_source(cfg, lambda now_s: None)
+    assert isinstance(source, SerialPaddles) and source.tick_port is source.port
+    source.port.drained_by_owner = True
+    out = Latest()
+    async with running(source.run(out)):
+        await until(lambda: source.port.connected, 2, "port open")
+        # more than one read's worth (READ_BYTES = 4096) waiting at once
+        frames = [encode_paddle_frame(i % 256, float(i % 30), -1.0) for i in range(500)]
+        assert sum(map(len, frames)) > 4096
+        assert pty.write(b"".join(frames)) and pty.written == sum(map(len, frames))
+        for _ in range(20):  # the loop turns; nobody reads the port
+            await asyncio.sleep(0.01)
+        assert out.count == 0 and source.port.stats.bytes_in == 0
+        before_s = time.monotonic()
+        source.port.drain()
+        assert source.port.stats.bytes_in >= 4095  # a pty's read buffer: the rest follows
+        await until(lambda: (source.port.drain(), source.stats()["frames_in"] == 500)[1], 2,
+                    "every frame drained")  # fmt: skip
+        assert source.port.stats.bytes_in == sum(map(len, frames))
+        assert source.stats()["frames_in"] == 500 and source.stats()["seq_gaps"] == 0
+        assert out.value.left_deg == float(499 % 30)  # the newest
+        assert out.t_s >= before_s  # stamped when read
+        source.port.drain()  # nothing waiting: nothing happens
+        assert source.stats()["frames_in"] == 500
+        pty.unplug()
+        source.port.drain()  # the loss shows at the owner's next read
+        assert not source.port.connected and source.port.stats.losses == 1
+        pty.plug()
+        await until(lambda: source.port.connected, 3, "reopened")
+        pty.write(encode_paddle_frame(500 % 256, 3.0, 3.0))
+        await until(lambda: (source.port.drain(), out.value.left_deg == 3.0)[1], 2,
+                    "the replugged port drained")  # fmt: skip

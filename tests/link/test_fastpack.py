@@ -7,7 +7,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from pymavlink.dialects.v20 import ardupilotmega as mav
 
-from flyer.link.fastpack import FastPacker, pack_velocity_setpoint, x25_crc
+from flyer.link.fastpack import FastPacker, pack_velocity_setpoint, packer_for, x25_crc
 
 u8 = st.integers(0, 255)
 f32 = st.floats(width=32, allow_nan=True, allow_infinity=True)
@@ -91,6 +91,26 @@ def test_any_flat_message_is_pymavlinks_bytes(data, codecs):
         back.signing.secret_key = ref.signing.secret_key
     msgs = back.parse_buffer(got)
     assert msgs is not None and [m.get_type() for m in msgs] == [cls.msgname]
+
+
+@settings(max_examples=300, deadline=None)
+@given(data=st.data(), codecs=codec_states())
+def test_any_flat_message_object_is_pymavlinks_bytes(data, codecs):
+    """What MavlinkEndpoint.send writes for a message object (the gimbal's, the heartbeat,
+    TIMESYNC, COMMAND_LONG): packer_for(type).pack_message is msg.pack(mav)."""
+    cls = data.draw(st.sampled_from(FLAT))
+    values = [data.draw(_field(t)) for t in cls.fieldtypes]
+    ref, fast = codecs
+    want = cls(*values).pack(ref)
+    packer = packer_for(cls)
+    assert packer is not None and packer_for(cls) is packer  # made once
+    assert packer.pack_message(fast, cls(*values)) == want
+    assert fast.signing.timestamp == ref.signing.timestamp
+
+
+def test_no_packer_for_messages_with_arrays_or_text():
+    assert packer_for(mav.MAVLink_statustext_message) is None
+    assert packer_for(mav.MAVLink_param_set_message) is None
 
 
 @given(st.binary(max_size=300), st.integers(0, 0xFFFF))
