@@ -135,8 +135,8 @@ class Daemon:
     # The deadline in one wake-up (flyer.clock.DeadlineTimer) rather than sleep_until's
     # early wake-up and fine sleep. None: only under SCHED_FIFO (`--realtime` granted). On
     # a loaded machine without it the early wake-up absorbs the scheduler's delay: one
-    # wake-up at the deadline measured a 30 Hz jitter p99 of 1.2-10.7 ms against 0.6-0.9
-    # with the early one (docs/performance.md). The bench sets it either way.
+    # wake-up at the deadline measured a 30 Hz jitter p99 of 1.2-10.7 ms against 0.6-2.1
+    # with the early one in short runs (docs/performance.md). The bench sets it either way.
     ONE_WAKE_DEADLINE: ClassVar[bool | None] = None
 
     def __init__(
