@@ -84,7 +84,8 @@ class TickOutput:
     climb_done: bool  # the climb-out reached the takeoff altitude
 
 
-_ZERO_REF = AttitudeRef(0.0, 0.0, 0.0)
+def _hover(now_s: float) -> VelocityCommand:
+    return VelocityCommand(0.0, 0.0, 0.0, 0.0, now_s)
 
 
 class Controller:
@@ -115,7 +116,8 @@ class Controller:
         self._phase = phase
         commanding = phase in (Phase.STEER, Phase.CLIMB)
         # This tick's fence, from what is known of where the vehicle is.
-        self.fence = fence_push(v.north_m, v.east_m, v.relative_alt_m, v.yaw_rad, cfg.safety)[0]
+        pushes = fence_push(v.north_m, v.east_m, v.relative_alt_m, v.yaw_rad, cfg.safety)
+        self.fence = pushes[0]
         action = self.failsafes.update(
             FailsafeInputs(
                 now_s=now_s,
@@ -139,11 +141,10 @@ class Controller:
         if commanding:
             ref = self.hands.update(sample, now_s, x.dt_s)
         else:
-            ref = replace(_ZERO_REF, t_s=now_s)
+            ref = AttitudeRef(0.0, 0.0, now_s)
         command: VelocityCommand | None = None
         envelope: EnvelopeResult | None = None
         climb_done = False
-        zero = VelocityCommand(0.0, 0.0, 0.0, 0.0, now_s)
         if commanding:
             a = self.authority
             if a is None:
@@ -166,11 +167,11 @@ class Controller:
                 climb_done = math.isfinite(alt_m) and alt_m >= at.altitude_m - 1.0
             envelope = shape_command(
                 cmd, v.north_m, v.east_m, alt_m, v.yaw_rad, cfg.safety,
-                floor=phase == Phase.STEER,
+                floor=phase == Phase.STEER, pushes=pushes,
             )  # fmt: skip
             # A breach or a failsafe hover wins in every phase that sends a command.
-            command = zero if action == Action.HOVER else envelope.cmd
+            command = _hover(now_s) if action == Action.HOVER else envelope.cmd
         elif phase in (Phase.HOLD, Phase.STOPPING) and x.holds_allowed:
-            command = zero
+            command = _hover(now_s)
         person = commanding and action == Action.FLY and sample is not None
         return TickOutput(command, person, sample, ref, action, envelope, climb_done)

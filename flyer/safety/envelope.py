@@ -185,11 +185,15 @@ def shape_command(
     cfg: SafetyConfig,
     *,
     floor: bool = True,
+    pushes: tuple[Fence, float, float, float] | None = None,
 ) -> EnvelopeResult:
     """The person's command made safe: limit, add floor and fence pushes, limit again,
-    brake. `floor=False` leaves out the floor's push (the climb-out climbs anyway)."""
+    brake. `floor=False` leaves out the floor's push (the climb-out climbs anyway).
+    `pushes`: this position's `fence_push`, when the caller has it already."""
     cmd, limited = limit_command(cmd, cfg)
-    fence, px, py, pz = fence_push(north_m, east_m, relative_alt_m, yaw_rad, cfg)
+    if pushes is None:
+        pushes = fence_push(north_m, east_m, relative_alt_m, yaw_rad, cfg)
+    fence, px, py, pz = pushes
     if fence == Fence.BREACH:
         hover = VelocityCommand(0.0, 0.0, 0.0, 0.0, cmd.t_s)
         return EnvelopeResult(hover, fence, 0.0, 0.0, limited)
