@@ -929,6 +929,18 @@ def _check_modes(cfg: Config) -> list[str]:
             f"vehicle, so it needs vehicle.link 'sim', got true (vehicle.link "
             f"{_show(str(cfg.vehicle.link))})"
         )
+    if cfg.vehicle.auto_takeoff.enabled and cfg.vehicle.link.scheme == "serial":
+        # a serial link is a radio to a real vehicle: there the safety pilot takes off
+        problems.append(
+            "vehicle.auto_takeoff.enabled: simulation only, and a serial link is a radio to "
+            "a real vehicle (vehicle.link "
+            f"{_show(str(cfg.vehicle.link))}): the safety pilot takes off and picks GUIDED, "
+            "got true"
+        )
+    if cfg.gcs.link is not None and cfg.gcs.link.scheme == "sim":
+        problems.append(
+            "gcs.link: 'sim' is a vehicle, not a GCS (e.g. udpout:127.0.0.1:14550), got 'sim'"
+        )
     key = cfg.safety.kill_key
     if not key.isprintable() or key.isspace() or key.lower() in (RELEASE_KEY, RECENTRE_KEY):
         problems.append(
