@@ -28,6 +28,10 @@ _COLOURS = {Outcome.PASSED: "tab:blue", Outcome.MISSED: "tab:red",
             Outcome.NOT_REACHED: "lightgrey"}
 
 
+_ABOUT = {"HOME_POSITION": "home (HOME_POSITION)", "EKF origin": "the EKF origin",
+          "first fix": "the first fix"}
+
+
 def _save(fig: Figure, path: Path) -> Path:
     FigureCanvasAgg(fig)
     fig.savefig(path, dpi=110)
@@ -65,7 +69,8 @@ def trajectory_figure(track: FlightTrack, course: Course | None,
     top.set_aspect("equal", adjustable="datalim")
     top.set_xlabel("east of home (m)")
     top.set_ylabel("north of home (m)")
-    top.set_title(f"from above ({track.source}, about the {track.reference})", fontsize=9)
+    about = _ABOUT.get(track.reference, track.reference)
+    top.set_title(f"from above ({track.source}, about {about})", fontsize=9)
     top.legend(fontsize=7, loc="best")
     top.grid(alpha=0.3)
 

@@ -1,10 +1,12 @@
 """A recorded flight's track from its MAVLink messages, for scoring and plots.
 
 From the vehicle's LOCAL_POSITION_NED (x north, y east, z down, metres from the EKF
-origin, which ArduPilot puts where it got its first position: in practice home), or,
-where a record has none, GLOBAL_POSITION_INT (latitude, longitude, altitude above home)
-projected to metres about home: the HOME_POSITION message if the record has one, else
-the first fix. Samples are (t_s since the first sample, north_m, east_m, alt_m up).
+origin, which ArduPilot sets at its first GPS fix: not home, which it sets at arming),
+moved to home by the HOME_POSITION message's own x, y, z (home from the origin, NED) when
+the record has one; or, where a record has no LOCAL_POSITION_NED, GLOBAL_POSITION_INT
+(latitude, longitude, altitude above home) projected to metres about home: the
+HOME_POSITION message if the record has one, else the first fix. Samples are (t_s since
+the first sample, north_m, east_m, alt_m up).
 
 Pure: messages come in as (UNIX seconds, message) pairs, read by attribute name (pymavlink
 messages, or anything with the same fields); nothing here opens a file.
@@ -31,7 +33,8 @@ class FlightTrack:
     samples: tuple[Sample, ...]  # (t_s since start_unix_s, north_m, east_m, alt_m)
     source: str  # the message type the track comes from ("" when there is none)
     start_unix_s: float  # UNIX time of the first sample (NaN when there is none)
-    reference: str  # what the metres are about: "EKF origin", "HOME_POSITION", "first fix"
+    # what the metres are about: "HOME_POSITION" (home), "EKF origin", "first fix"
+    reference: str
     rejected: int  # samples dropped: non-finite, absurd, or going back in time
 
     @property
@@ -61,6 +64,7 @@ def track_from_messages(
     local: list[tuple[float, float, float, float]] = []
     fixes: list[tuple[float, int, int, float]] = []  # t, lat_e7, lon_e7, relative alt m
     home: tuple[int, int] | None = None
+    home_local: tuple[float, float, float] | None = None  # home from the EKF origin, NED m
     rejected = 0
     for t_unix_s, msg in messages:
         if getattr(msg, "_link", 0) == LINK_SENT:
@@ -86,11 +90,18 @@ def track_from_messages(
                 lat, lon = int(msg.latitude), int(msg.longitude)
                 if abs(lat) <= 900_000_000 and abs(lon) <= 1_800_000_000 and (lat, lon) != (0, 0):
                     home = (lat, lon)
+                    hn, he, hd = float(msg.x), float(msg.y), float(msg.z)
+                    if _finite(hn, he, hd) and max(abs(hn), abs(he), abs(hd)) <= MAX_COORD_M:
+                        home_local = (hn, he, hd)
         except (AttributeError, TypeError, ValueError, OverflowError):
             rejected += 1
     use_local = len(local) >= 2 if prefer == "local" else len(fixes) < 2 <= len(local)
     if use_local:
         raw, source, reference = local, "LOCAL_POSITION_NED", "EKF origin"
+        if home_local is not None:
+            hn, he, hd = home_local
+            raw = [(t, n - hn, e - he, up + hd) for t, n, e, up in local]
+            reference = "HOME_POSITION"
     elif fixes:
         lat0, lon0 = home if home is not None else (fixes[0][1], fixes[0][2])
         reference = "HOME_POSITION" if home is not None else "first fix"

@@ -224,9 +224,10 @@ async def test_score_a_flight_the_daemon_recorded(tmp_path, capsys, fly, make_co
     import asyncio
 
     # The course is laid on the vehicle's true path about home; the tlog's positions are
-    # LOCAL_POSITION_NED, about the EKF origin. Until flyer reads positions about home
-    # (issue 10), the vehicle here is armed where it got its first fix (origin = home).
-    flight = await fly(make_config(sim={"carried_north_m": 0.0, "carried_east_m": 0.0}))
+    # LOCAL_POSITION_NED about the EKF origin, which the simulated vehicle (as ArduCopter)
+    # sets where it got its first fix, carried 35 m / -20 m from home by default: the
+    # track is moved to home by HOME_POSITION's x, y, z.
+    flight = await fly(make_config())
     await flight.until(lambda: flight.daemon.phase == Phase.STEER, 15, "steering")
     await asyncio.sleep(5.0)
     await flight.finish()
