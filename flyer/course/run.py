@@ -4,9 +4,13 @@ The same chain as the daemon's control tick, on simulated time: pilot model -> h
 mapping (flyer.mapping.hands) -> Appendix A (flyer.mapping.fixed_wing) -> altitude floor
 (flyer.mapping.floor) -> the semi-body command rotated by the vehicle's yaw into NED, as
 ArduCopter does with MAV_FRAME_BODY_NED -> the simulated quad's dynamics
-(flyer.sim.dynamics.QuadDynamics), stepped at `physics_hz` inside each tick of
-`vehicle.rate_hz`. The person feels the platform (flyer.mapping.feedback) computed from
-the vehicle's motion, within the platform's limits. No sockets, no sleeps, no clock.
+(flyer.sim.dynamics.QuadDynamics) under the simulated vehicle's GUIDED control
+(flyer.sim.guided, as strict as ArduCopter's), stepped at `physics_hz` inside each tick of
+`vehicle.rate_hz`. The vehicle's parameters are `sim.params` with the config's profile
+(`vehicle.params`) set on them, as `flyer run` sets it; the command is flown within the
+turn authority those limits leave (flyer.mapping.authority), as the daemon's tick does.
+The person feels the platform (flyer.mapping.feedback) computed from the vehicle's
+motion, within the platform's limits. No sockets, no sleeps, no clock.
 
 Crashes, as the paper handles them: hitting the ground, or getting more than `lost_m`
 from the waypoint flown to (or `waypoint_timeout_s` on it) without crossing its plane,
@@ -24,12 +28,16 @@ from flyer.config import Config
 from flyer.course.course import Course
 from flyer.course.pilot_model import HumanPilot, PilotParams, perceive
 from flyer.course.scoring import CourseScore, CourseScorer, Outcome, WaypointResult
+from flyer.mapping.authority import TurnAuthority, effective_limits, turn_authority
 from flyer.mapping.feedback import PlatformFeedback, semi_body_to_ned
 from flyer.mapping.fixed_wing import fixed_wing_components
 from flyer.mapping.floor import floor_repulsion_mps
 from flyer.mapping.hands import make_hands_mapping
 from flyer.messages import VehicleState
 from flyer.sim.dynamics import QuadDynamics
+from flyer.sim.guided import GuidedLimits
+from flyer.sim.params import ParamStore
+from flyer.vehicle.limits import config_limits, limit_params, vehicle_limits
 
 MODES = ("attitude", "angular_velocity")
 
@@ -58,6 +66,23 @@ class CourseRun:
     track: tuple[tuple[float, float, float, float], ...] = field(repr=False)  # t, n, e, alt
 
 
+def vehicle_model(cfg: Config) -> tuple[GuidedLimits, TurnAuthority]:
+    """The simulated vehicle's GUIDED limits after flyer set the config's profile, and the
+    turn authority flyer flies within them (what `flyer run` against `sim` ends up with)."""
+    store = ParamStore(cfg.sim.params)
+    for name, value in cfg.vehicle.params.items():
+        store.set(name, value)  # a name ArduCopter lacks: refused there too, so not flown
+    values = {p: store.get(p) for p, _ in limit_params("ardupilot").values()}
+    own = config_limits(cfg)
+    limits, _missing = vehicle_limits("ardupilot", values, own)
+    c = cfg.controller
+    authority = turn_authority(
+        effective_limits(limits, own), c.speed_mps, c.yaw_gain, math.radians(c.max_bank_deg),
+        math.radians(c.max_pitch_deg),
+    )  # fmt: skip
+    return GuidedLimits.from_params(store), authority
+
+
 def _place(dyn: QuadDynamics, north_m: float, east_m: float, alt_m: float,
            heading_rad: float, speed_mps: float) -> None:
     """Airborne at this point, flying level at `speed_mps` along `heading_rad`."""
@@ -69,6 +94,7 @@ def _place(dyn: QuadDynamics, north_m: float, east_m: float, alt_m: float,
     s.vn_mps = speed_mps * math.cos(heading_rad)
     s.ve_mps = speed_mps * math.sin(heading_rad)
     dyn.set_velocity(s.vn_mps, s.ve_mps, 0.0, yaw_rate_rps=0.0)
+    dyn.resync()  # the controller starts from this flight, not from the ground
 
 
 def fly_course(
@@ -93,14 +119,15 @@ def fly_course(
     dt_s = 1.0 / rate_hz
     substeps = max(1, math.ceil(opts.physics_hz / rate_hz))
     step_s = dt_s / substeps
-    v, k = ctl.speed_mps, ctl.yaw_gain
-    max_bank, max_pitch = math.radians(ctl.max_bank_deg), math.radians(ctl.max_pitch_deg)
+    guided, authority = vehicle_model(cfg)
+    k = ctl.yaw_gain
+    v, max_bank, max_pitch = authority.speed_mps, authority.max_bank_rad, authority.max_pitch_rad
 
     mapping = make_hands_mapping(ctl)
     pilot = HumanPilot(params, ctl, pilot_seed)
     platform = PlatformFeedback(cfg.feedback.platform, cfg.feedback.fan)
     dyn = QuadDynamics(velocity_lag_s=sim.velocity_lag_s, max_accel_mps2=sim.max_accel_mps2,
-                       takeoff_speed_mps=sim.takeoff_speed_mps)
+                       takeoff_speed_mps=sim.takeoff_speed_mps, guided=guided)  # fmt: skip
     scorer = CourseScorer(course)
     waypoints = course.waypoints
 
@@ -159,7 +186,7 @@ def fly_course(
         paddles = pilot.update(cue, t_s, dt_s)
         ref = mapping.update(paddles, t_s, dt_s)
         vx, vy, vz_up, yaw_rate = fixed_wing_components(
-            ref.roll_rad, ref.pitch_rad, v, k, max_bank, max_pitch)
+            ref.roll_rad, authority.clip_pitch(ref.pitch_rad), v, k, max_bank, max_pitch)
         vz_up += floor_repulsion_mps(alt, safety.floor_m, safety.floor_gain_per_s,
                                      safety.floor_max_mps)
         vn, ve = semi_body_to_ned(vx, vy, s.yaw_rad)  # MAV_FRAME_BODY_NED: yaw only

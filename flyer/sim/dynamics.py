@@ -183,6 +183,11 @@ class QuadDynamics:
         """The last step's acceleration was cut to g·tan(lean max)."""
         return self._guided is not None and self._guided.lean_limited
 
+    def resync(self) -> None:
+        """The GUIDED controller takes the state as it now is (after a caller placed the
+        vehicle in flight, as the course does after a crash)."""
+        self._reset_guided()
+
     def _reset_guided(self) -> None:
         s = self.state
         if self._guided is not None:

@@ -23,9 +23,10 @@ SHORT = generate_course(3, count=12)
 QUIET = PilotParams(hand_noise_deg=0.0)  # a pilot without tremor, for exact checks
 
 
-def config(**safety):
+def config(params=None, **safety):
     data = copy.deepcopy(SIM)
     data["safety"].update(safety)
+    data["vehicle"]["params"].update(params or {})
     return config_from_data(data)
 
 
@@ -126,16 +127,19 @@ def test_a_short_course_in_both_mappings_scores_and_is_reproducible(mode):
     assert first.track == again.track
     assert first.score.scores_pct != other.score.scores_pct
     assert first.score.count(Outcome.PASSED) == 12
-    assert first.score.mean_pct > 80.0
+    # the simulated vehicle as strict as ArduCopter (climb 2.5 m/s, WPNAV_SPEED_UP): the
+    # pilot model scored 73-98 % on it (the paper's people: 63-97 %, Table II)
+    assert first.score.mean_pct > 65.0
     assert first.crashes == first.lost == 0
     # about the course's length at 12 m/s, not a hover and not an endless loop
     assert SHORT.length_m() / 12.0 < first.flight_time_s < 3 * SHORT.length_m() / 12.0
-    # 12 m/s: the Appendix A speed, all the way
+    # at most the Appendix A speed of 12 m/s; on the strict vehicle every bank change
+    # costs speed (its velocity shaping lags the rotating command): 8-9 m/s here
     t, n, e, a = zip(*first.track, strict=True)
     path_m = sum(math.dist(p, q) for p, q in zip(zip(n, e, a, strict=True),
                                                   zip(n[1:], e[1:], a[1:], strict=True),
                                                   strict=False))
-    assert 9.0 < path_m / (t[-1] - t[0]) < 12.5
+    assert 6.0 < path_m / (t[-1] - t[0]) < 12.5
 
 
 def test_the_mapping_is_what_is_flown():
@@ -154,12 +158,13 @@ def test_the_whole_paper_course_in_attitude_mode():
 
 
 def test_hitting_the_ground_repositions_in_front_of_the_next_waypoint():
-    # Waypoint 0 is under the ground: the pilot dives at it and hits the ground first.
+    # Waypoint 0 is under the ground: the pilot dives at it and hits the ground first
+    # (a vehicle allowed to descend at 5 m/s: ArduCopter's stock WPNAV_SPEED_DN is 1.5).
     course = Course((Waypoint(60.0, 0.0, -10.0), Waypoint(160.0, 0.0, 30.0),
                      Waypoint(200.0, 0.0, 30.0)), Waypoint(0.0, 0.0, 8.0))
     seen = []
-    run = fly_course(course, config(floor_m=0.0), mode="attitude", pilot_seed=1,
-                     on_waypoint=seen.append)
+    cfg = config({"WPNAV_SPEED_DN": 500.0}, floor_m=0.0, max_descent_mps=6.0)
+    run = fly_course(course, cfg, mode="attitude", pilot_seed=1, on_waypoint=seen.append)
     assert [r.outcome for r in run.score.results] == [Outcome.CRASHED, Outcome.PASSED,
                                                       Outcome.PASSED]
     assert run.crashes == 1
