@@ -153,8 +153,9 @@ def test_the_whole_paper_course_in_attitude_mode():
     run = fly_course(generate_course(1), CFG, mode="attitude", pilot_seed=0)
     assert run.score.count(Outcome.PASSED) == 84
     assert run.score.mean_pct > 85.0
-    # 84 legs of about 40 m at 12 m/s: about 280 s of simulated flight
-    assert 250.0 < run.flight_time_s < 400.0
+    # 84 legs of about 40 m: 276 s at 12 m/s; the strict vehicle loses speed in each bank
+    # change (397 s here)
+    assert 250.0 < run.flight_time_s < 480.0
 
 
 def test_hitting_the_ground_repositions_in_front_of_the_next_waypoint():
