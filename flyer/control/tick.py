@@ -44,7 +44,7 @@ def decide_phase(
     in_guided: bool,
     armed: bool,
     landed: bool,
-    params_ready: bool = True,
+    params_ready: bool,  # the parameter profile set and verified: no steering before
 ) -> Phase:
     """The phase from what the vehicle says and where the takeoff sequence is."""
     if not heartbeat_seen:
