@@ -385,9 +385,6 @@ class Daemon:
                     now_s=now_s,
                     dt_s=dt_s,
                     phase=phase,
-                    sample=self.paddles.fresh(now_s, max_age_s),
-                    # no paddle source configured: hands level by design, not a loss
-                    paddle_t_s=now_s if no_paddles else self.paddles.t_s,
                     vehicle=s.state(),
                     kill=self.kill,
                     left_guided=self._left_guided,
@@ -395,6 +392,11 @@ class Daemon:
                     # FOLLOW...): outside GUIDED a hold would override them. PX4 needs
                     # the stream before it accepts OFFBOARD.
                     holds_allowed=s.in_guided or px4,
+                    # the paddles last (arguments are evaluated in order): the newest
+                    # sample there is when the controller steps
+                    sample=self.paddles.fresh(now_s, max_age_s),
+                    # no paddle source configured: hands level by design, not a loss
+                    paddle_t_s=now_s if no_paddles else self.paddles.t_s,
                 )
             )
             self._left_guided = False
