@@ -151,8 +151,8 @@ records:
 sim:                         # the simulated vehicle, used when vehicle.link is sim
   ekf_ready_s: 1             # it refuses to arm for this long after start (s)
   takeoff_refuse_s: 0        # refuses takeoff this long after arming (s); ArduCopter: 0
-  velocity_lag_s: 0.35       # the course's fast simulation only (s); the vehicle flies ArduCopter's control
-  max_accel_mps2: 5          # the course's fast simulation only (m/s^2); the vehicle: WPNAV_ACCEL
+  velocity_lag_s: 0.35       # the plain lag model only (s); the vehicle and the course fly ArduCopter's control
+  max_accel_mps2: 5          # position holds (half of it); GUIDED velocity control: WPNAV_ACCEL
   takeoff_speed_mps: 2.5     # its climb rate in a takeoff (m/s)
   home_lat_deg: 46.5191      # home position (deg): EPFL, Lausanne
   home_lon_deg: 6.5668
