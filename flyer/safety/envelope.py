@@ -53,10 +53,6 @@ class EnvelopeResult:
     braked: str | None = None  # the braking bound that cut it: ceiling | floor | fence
 
 
-def _finite(*values: float) -> bool:
-    return all(math.isfinite(v) for v in values)
-
-
 def stop_speed_mps(distance_m: float, accel_mps2: float, reaction_s: float) -> float:
     """The highest speed from which a vehicle that reacts after `reaction_s` and then
     brakes at `accel_mps2` still stops within `distance_m` (0 when there is no room)."""
@@ -75,7 +71,7 @@ def stop_distance_m(speed_mps: float, accel_mps2: float, reaction_s: float) -> f
 def limit_command(cmd: VelocityCommand, cfg: SafetyConfig) -> tuple[VelocityCommand, bool]:
     """Clip horizontal speed, climb/descent and yaw rate to the configured limits."""
     vx, vy, vz, yaw = cmd.vx_mps, cmd.vy_mps, cmd.vz_up_mps, cmd.yaw_rate_rps
-    if not _finite(vx, vy, vz, yaw):
+    if not (math.isfinite(vx) and math.isfinite(vy) and math.isfinite(vz) and math.isfinite(yaw)):
         return replace(cmd, vx_mps=0.0, vy_mps=0.0, vz_up_mps=0.0, yaw_rate_rps=0.0), True
     limited = False
     h = math.hypot(vx, vy)
@@ -106,7 +102,7 @@ def fence_push(
     Position or altitude unknown (NaN), and no breach known: UNKNOWN.
     """
     alt_known = math.isfinite(alt_m)
-    pos_known = _finite(north_m, east_m)
+    pos_known = math.isfinite(north_m) and math.isfinite(east_m)
     r = math.hypot(north_m, east_m) if pos_known else math.nan
     if (alt_known and alt_m > cfg.geofence_ceiling_m) or (pos_known and r > cfg.geofence_radius_m):
         return Fence.BREACH, 0.0, 0.0, 0.0
@@ -153,7 +149,7 @@ def brake_command(
             vz, braked = -down, "floor"
     elif vz != 0.0:
         vz, braked = 0.0, "altitude unknown"
-    if _finite(north_m, east_m):
+    if math.isfinite(north_m) and math.isfinite(east_m):
         r = math.hypot(north_m, east_m)
         room_m = cfg.geofence_radius_m - STOP_SHORT_M - r
         allowed = stop_speed_mps(room_m, cfg.horizontal_accel_mps2, t)

@@ -78,6 +78,8 @@ class Failsafes:
     ended: list[Episode] = field(default_factory=list)
 
     def _set(self, kind: str, active: bool, now_s: float) -> None:
+        if active is (kind in self._open):
+            return  # no change: the usual tick
         ep = self._open.get(kind)
         if active and ep is None:
             ep = Episode(kind, now_s)
