@@ -59,6 +59,8 @@ SIM_PARAM_NAMES = frozenset(
     PSC_JERK_Z PSC_POSXY_P PSC_VELXY_P PSC_POSZ_P PSC_VELZ_P ATC_SLEW_YAW ATC_ACCEL_Y_MAX
     ATC_ACCEL_R_MAX ATC_ACCEL_P_MAX ATC_RATE_Y_MAX ATC_INPUT_TC ATC_RATE_FF_ENAB ATC_ANG_YAW_P
     MOT_SPOOL_TIME FENCE_ENABLE MNT1_TYPE""".split()
+) | set("""FS_THR_ENABLE FS_THR_VALUE FENCE_TYPE FENCE_ACTION FENCE_ALT_MAX FENCE_RADIUS
+    FENCE_MARGIN FLTMODE_CH FLTMODE1 FLTMODE2 FLTMODE3 FLTMODE4 FLTMODE5 FLTMODE6""".split()
 ) | {f"SR{port}_{group}" for port in range(3) for group in SIM_STREAM_GROUPS}
 # A config is a page of text; anything bigger is the wrong file (or /dev/zero).
 MAX_FILE_BYTES = 1 << 20
@@ -463,6 +465,12 @@ class SimConfig(_Model):
     carried_north_m: float = Field(35.0, ge=-10_000, le=10_000)
     carried_east_m: float = Field(-20.0, ge=-10_000, le=10_000)
     radio: RadioConfig = Field(default_factory=RadioConfig)
+    # MAVLink 2 signing key the vehicle holds at power-up (as after SETUP_SIGNING): then it
+    # signs what it sends and drops what is unsigned (flyer/sim/signing.py); null: none.
+    signing_key_file: str | None = None
+    # The safety pilot's RC transmitter is on: RC_CHANNELS carry its sticks and mode switch
+    # (flyer/sim/rc.py); false: no RC, and the arming checks say "RC not found".
+    rc_transmitter: bool = True
     # The vehicle's parameters at power-up, by ArduCopter name (SITL's defaults file);
     # unnamed ones keep ArduCopter's defaults (flyer/sim/params.py, docs/simulation.md).
     params: dict[str, float] = Field(default_factory=dict)

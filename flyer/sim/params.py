@@ -48,6 +48,7 @@ def _defs() -> tuple[ParamDef, ...]:
     atc = "libraries/AC_AttitudeControl/AC_AttitudeControl.cpp"
     atc_multi = "libraries/AC_AttitudeControl/AC_AttitudeControl_Multi.cpp"
     gcs = "libraries/GCS_MAVLink/GCS.cpp"
+    fence = "libraries/AC_Fence/AC_Fence.cpp"
     defs = [
         ParamDef("MAV_SYSID", 1, "int16", gcs),
         ParamDef("MAV_GCS_SYSID", 255, "int16", gcs),
@@ -90,7 +91,18 @@ def _defs() -> tuple[ParamDef, ...]:
         ParamDef("ATC_RATE_FF_ENAB", 1, "int8", atc),
         ParamDef("ATC_ANG_YAW_P", 4.5, "float", atc_multi),
         ParamDef("MOT_SPOOL_TIME", 0.5, "float", "libraries/AP_Motors/AP_MotorsMulticopter.cpp"),
-        ParamDef("FENCE_ENABLE", 0, "int8", "libraries/AC_Fence/AC_Fence.cpp"),
+        # the vehicle's own failsafes, a backstop to flyer's (flyer preflight checks them)
+        ParamDef("FS_THR_ENABLE", 1, "int8", copter),  # FS_THR_ENABLED_ALWAYS_RTL
+        ParamDef("FS_THR_VALUE", 975, "int16", copter),  # PWM, FS_THR_VALUE_DEFAULT (config.h)
+        ParamDef("FENCE_ENABLE", 0, "int8", fence),
+        ParamDef("FENCE_TYPE", 7, "int8", fence),  # ALT_MAX | CIRCLE | POLYGON (Copter)
+        ParamDef("FENCE_ACTION", 1, "int8", fence),  # RTL or Land
+        ParamDef("FENCE_ALT_MAX", 100.0, "float", fence),  # m, AC_FENCE_ALT_MAX_DEFAULT
+        ParamDef("FENCE_RADIUS", 300.0, "float", fence),  # m, AC_FENCE_CIRCLE_RADIUS_DEFAULT
+        ParamDef("FENCE_MARGIN", 2.0, "float", fence),  # m, AC_FENCE_MARGIN_DEFAULT
+        # the RC mode switch (flyer/sim/rc.py): channel FLTMODE_CH, six positions
+        ParamDef("FLTMODE_CH", 5, "int8", copter),  # CH_MODE_DEFAULT
+        *(ParamDef(f"FLTMODE{n}", 0, "int8", copter) for n in range(1, 7)),  # STABILIZE
         ParamDef("MNT1_TYPE", 0, "int8", "libraries/AP_Mount/AP_Mount_Params.cpp"),  # 0: none
     ]
     # SRn_ stream rates (Hz): Copter's defaults are 0 on every port

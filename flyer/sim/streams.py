@@ -33,6 +33,7 @@ STREAM_MESSAGES: Mapping[str, tuple[int, ...]] = {
     "EXTRA1": (mavlink2.MAVLINK_MSG_ID_ATTITUDE,),
     "EXTRA2": (mavlink2.MAVLINK_MSG_ID_VFR_HUD,),
     "EXTRA3": (mavlink2.MAVLINK_MSG_ID_EKF_STATUS_REPORT,),
+    "RC_CHAN": (mavlink2.MAVLINK_MSG_ID_RC_CHANNELS,),
 }
 _GROUP_OF: Mapping[int, str] = {m: g for g, ids in STREAM_MESSAGES.items() for m in ids}
 _STREAM_NAME: Mapping[int, str] = {sid: name for name, sid in STREAMS.items()}

@@ -79,6 +79,8 @@ class TelemetryMixin:
     _dyn: QuadDynamics
     _boot_s: float
     mode: Any
+    rc: Any
+    _prearm_failures: Any
 
     def _boot_ms(self, now_s: float) -> int:
         return int((now_s - self._boot_s) * 1000.0) & 0xFFFFFFFF
@@ -116,7 +118,11 @@ class TelemetryMixin:
         assert self._ep is not None
         healthy = _SENSORS
         if not self.ekf_ready(now_s):
-            healthy &= ~(mavlink2.MAV_SYS_STATUS_PREARM_CHECK | mavlink2.MAV_SYS_STATUS_AHRS)
+            healthy &= ~mavlink2.MAV_SYS_STATUS_AHRS
+        if not self.rc.transmitter_on:
+            healthy &= ~mavlink2.MAV_SYS_STATUS_SENSOR_RC_RECEIVER
+        if self._prearm_failures(now_s):  # the pre-arm checks' verdict (AP_Arming)
+            healthy &= ~mavlink2.MAV_SYS_STATUS_PREARM_CHECK
         enabled = _SENSORS
         if not self.armed:
             enabled &= ~mavlink2.MAV_SYS_STATUS_SENSOR_MOTOR_OUTPUTS
@@ -240,10 +246,19 @@ class TelemetryMixin:
             | mavlink2.MAV_PROTOCOL_CAPABILITY_COMMAND_INT
             | mavlink2.MAV_PROTOCOL_CAPABILITY_PARAM_FLOAT
         )
-        version = (4 << 24) | (5 << 16) | (7 << 8) | mavlink2.FIRMWARE_VERSION_TYPE_OFFICIAL
+        # GCS_MAVLINK::send_autopilot_version: major << 24 | minor << 16 | patch << 8 |
+        # type; the banner's ArduCopter V4.7.0-dev; flight_custom_version: the git hash
+        version = (4 << 24) | (7 << 16) | (0 << 8) | mavlink2.FIRMWARE_VERSION_TYPE_DEV
         return self._ep.mav.autopilot_version_encode(
-            capabilities, version, 0, 0, 0, [0] * 8, [0] * 8, [0] * 8, 0, 0, 0
+            capabilities, version, 0, 0, 0, list(b"f1e5e0fe"), [0] * 8, [0] * 8, 0, 0,
+            0x464C59455253494D,  # uid: "FLYERSIM"
         )
+
+    def _rc_channels(self, now_s: float) -> MAVLinkMessage | None:
+        assert self._ep is not None
+        count, pwm = self.rc.channels()  # GCS_MAVLINK::send_rc_channels
+        return self._ep.mav.rc_channels_encode(self._boot_ms(now_s), count, *pwm,
+                                               255 if count else 0)
 
     def _sample(self, now_s: float) -> TruthSample:
         s = self._dyn.state

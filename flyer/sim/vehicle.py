@@ -54,6 +54,7 @@ from flyer.sim.modes import (
     CopterMode,
 )
 from flyer.sim.params import ParamProtocol, ParamStore
+from flyer.sim.rc import RcInput
 from flyer.sim.records import (
     CommandRecord,
     GimbalRecord,
@@ -61,6 +62,7 @@ from flyer.sim.records import (
     StatusTextRecord,
     TruthSample,
 )
+from flyer.sim.signing import VehicleSigning
 from flyer.sim.streams import TelemetryStreams
 from flyer.sim.telemetry import (
     EKF_HEALTHY_FLAGS,
@@ -143,6 +145,7 @@ class SimVehicle(TelemetryMixin):
         track_hz: float = 10.0,
         record_maxlen: int = 100_000,
         name: str = "sim-vehicle",
+        signing_key: bytes | None = None,
     ) -> None:
         if physics_hz <= 0 or not math.isfinite(physics_hz):
             raise ValueError(f"physics_hz must be positive, got {physics_hz!r}")
@@ -172,6 +175,10 @@ class SimVehicle(TelemetryMixin):
         self._dt_s = 1.0 / physics_hz
         self.streams = TelemetryStreams(self.params, port=0, overrides_hz=telemetry_rates_hz)
         self.failsafe = GcsFailsafe(self.params)
+        self.rc = RcInput(self.params, transmitter_on=cfg.rc_transmitter)
+        # the stored signing key (GCS_Signing.cpp keeps it over reboots); sim.signing_key_file
+        self._signing_key = signing_key
+        self.signing: VehicleSigning | None = None  # the port's signing, made in run()
         # None: ArduCopter's timing (ARMING_DELAY_S, MOT_SPOOL_TIME, TAKEOFF_RAMP_S)
         self._spool_up_override_s = spool_up_s
         self._track_period_s = 1.0 / track_hz if track_hz > 0 else math.inf
@@ -258,6 +265,7 @@ class SimVehicle(TelemetryMixin):
             mavlink2.MAVLINK_MSG_ID_HOME_POSITION: self._home_position,
             mavlink2.MAVLINK_MSG_ID_GPS_GLOBAL_ORIGIN: self._gps_global_origin,
             mavlink2.MAVLINK_MSG_ID_AUTOPILOT_VERSION: self._autopilot_version,
+            mavlink2.MAVLINK_MSG_ID_RC_CHANNELS: self._rc_channels,
         }
         self._handlers: dict[str, Callable[[Any, float], None]] = {
             "COMMAND_LONG": self._on_command_long,
@@ -271,6 +279,7 @@ class SimVehicle(TelemetryMixin):
             "PARAM_REQUEST_READ": self._on_param_request_read,
             "PARAM_SET": self._on_param_set,
             "MISSION_REQUEST_LIST": self._on_mission_request_list,
+            "SETUP_SIGNING": self._on_setup_signing,
         }
         self._commands: dict[int, Callable[[tuple[float, ...], float], int]] = {
             mavlink2.MAV_CMD_COMPONENT_ARM_DISARM: self._cmd_arm_disarm,
@@ -293,6 +302,7 @@ class SimVehicle(TelemetryMixin):
             mavlink2.MAV_CMD_DO_GIMBAL_MANAGER_PITCHYAW: self._cmd_gimbal_manager_pitchyaw,
             mavlink2.MAV_CMD_DO_GIMBAL_MANAGER_CONFIGURE: self._cmd_gimbal_manager_configure,
             mavlink2.MAV_CMD_PREFLIGHT_REBOOT_SHUTDOWN: self._cmd_reboot,
+            mavlink2.MAV_CMD_RUN_PREARM_CHECKS: self._cmd_run_prearm_checks,
         }
         self._boot(0.0)
 
@@ -405,6 +415,15 @@ class SimVehicle(TelemetryMixin):
         self._dyn.hold()
         return True
 
+    def set_mode_switch(self, position: int) -> bool:
+        """The safety pilot moves the RC mode switch to `position` (1..6): the mode of its
+        FLTMODEn, as RC_Channel::read_mode_switch does on a change. Returns whether the
+        mode changed."""
+        self.rc.set_switch(position)
+        if not self.rc.transmitter_on:
+            return False
+        return self._set_mode(self.rc.switch_mode(), self._clock(), reason="RC")
+
     def set_message_interval(self, msg_id: int, interval_s: float | None) -> None:
         """As MAV_CMD_SET_MESSAGE_INTERVAL would (None: back to its group's rate; 0: off),
         without a GCS: a fault hook (a message the vehicle stops sending)."""
@@ -438,6 +457,14 @@ class SimVehicle(TelemetryMixin):
             name=self.name,
         )
         self._ep = endpoint
+        self.signing = VehicleSigning(endpoint.mav)
+        key = self._signing_key
+        if key is None and self.cfg.signing_key_file:
+            from flyer.link.signing import load_signing_key
+
+            key = load_signing_key(self.cfg.signing_key_file)  # SigningKeyError: one line
+        if key is not None:
+            self.signing.load(key)
         self._param_protocol = ParamProtocol(
             self.params, endpoint.mav, self._send, on_set=self._on_param_changed
         )
@@ -751,7 +778,19 @@ class SimVehicle(TelemetryMixin):
             reasons.append("Need Position Estimate")
         if self.failsafe.active:
             reasons.append("GCS failsafe on")
+        if not self.rc.transmitter_on and int(self.params["ARMING_CHECK"]) != 0:
+            reasons.append("RC not found")  # AP_Arming::rc_checks: no receiver ever heard
         return reasons
+
+    def _cmd_run_prearm_checks(self, p: tuple[float, ...], t: float) -> int:
+        """MAV_CMD_RUN_PREARM_CHECKS: the checks run and their failures are said now,
+        not at the next PREARM_DISPLAY_PERIOD_S; the verdict is SYS_STATUS's
+        MAV_SYS_STATUS_PREARM_CHECK bit."""
+        if self.armed:
+            return mavlink2.MAV_RESULT_TEMPORARILY_REJECTED
+        for reason in self._prearm_failures(t):
+            self._statustext(mavlink2.MAV_SEVERITY_CRITICAL, f"PreArm: {reason}")
+        return mavlink2.MAV_RESULT_ACCEPTED
 
     def _cmd_arm_disarm(self, p: tuple[float, ...], t: float) -> int:
         if p[0] == 1.0:
@@ -1075,6 +1114,10 @@ class SimVehicle(TelemetryMixin):
             self._param_protocol.set(msg.param_id, float(msg.param_value))
             if self._param_protocol.unknown_sets + self._param_protocol.bad_values > before:
                 self.rejected["param"] += 1
+
+    def _on_setup_signing(self, msg: Any, t: float) -> None:
+        if self._for_me(msg) and self.signing is not None and not self.signing.setup(msg):
+            self.rejected["setup_signing"] += 1
 
     def _on_mission_request_list(self, msg: Any, t: float) -> None:
         if self._for_me(msg) and self._ep is not None:

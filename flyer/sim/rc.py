@@ -1,0 +1,69 @@
+"""The safety pilot's RC transmitter as the simulated vehicle receives it (RC_Channels).
+
+Pure: no I/O. Sixteen channels in PWM microseconds: sticks centred at 1500, the throttle
+(channel 3) at 1000, the flight mode switch on FLTMODE_CH (default 5) in one of its six
+positions. RC_Channel::read_mode_switch (libraries/RC_Channel/RC_Channel.cpp) reads a
+position from the PWM: below 1231 is 1, 1361 2, 1491 3, 1621 4, 1750 5, above 6; the mode
+of position n is the parameter FLTMODEn (ArduCopter/Parameters.cpp, all STABILIZE by
+default). With the transmitter off nothing arrives: RC_CHANNELS carries no channel and the
+arming checks say "RC not found" (libraries/AP_Arming/AP_Arming.cpp `rc_checks`).
+"""
+
+from __future__ import annotations
+
+from flyer.sim.params import ParamStore
+
+CHANNELS = 16
+CENTRE_PWM = 1500
+THROTTLE_LOW_PWM = 1000
+# the PWM in the middle of each switch position (RC_Channel::read_mode_switch's bands)
+POSITION_PWM = (1165, 1295, 1425, 1555, 1685, 1815)
+_BANDS = (1231, 1361, 1491, 1621, 1750)
+
+
+def switch_position(pwm: int) -> int:
+    """1..6, as RC_Channel::read_mode_switch bands the PWM."""
+    for n, upper in enumerate(_BANDS, start=1):
+        if pwm < upper:
+            return n
+    return 6
+
+
+class RcInput:
+    """What the receiver hands the autopilot; `transmitter_on` False: nothing at all."""
+
+    def __init__(self, params: ParamStore, transmitter_on: bool = True) -> None:
+        self.params = params
+        self.transmitter_on = transmitter_on
+        self.pwm = [CENTRE_PWM] * CHANNELS
+        self.pwm[2] = THROTTLE_LOW_PWM  # channel 3: throttle down, on the ground
+        self.set_switch(1)
+
+    @property
+    def mode_channel(self) -> int:
+        """FLTMODE_CH, 1-based."""
+        return max(1, min(CHANNELS, int(self.params["FLTMODE_CH"])))
+
+    def set_switch(self, position: int) -> None:
+        """Flip the mode switch to `position` (1..6)."""
+        self.pwm[self.mode_channel - 1] = POSITION_PWM[max(1, min(6, position)) - 1]
+
+    def switch_mode(self) -> int:
+        """The flight mode the switch selects: FLTMODEn of its position."""
+        position = switch_position(self.pwm[self.mode_channel - 1])
+        return int(self.params[f"FLTMODE{position}"])
+
+    def channels(self) -> tuple[int, list[int]]:
+        """(chancount, 18 raw values) for RC_CHANNELS; none while the transmitter is off."""
+        if not self.transmitter_on:
+            return 0, [0] * 18
+        return CHANNELS, [*self.pwm, 0, 0]
+
+    def throttle_failsafe(self) -> bool:
+        """FS_THR_ENABLE with the throttle under FS_THR_VALUE, or no transmitter."""
+        if int(self.params["FS_THR_ENABLE"]) == 0:
+            return False
+        return not self.transmitter_on or self.pwm[2] < self.params["FS_THR_VALUE"]
+
+
+__all__ = ["CHANNELS", "POSITION_PWM", "RcInput", "switch_position"]
