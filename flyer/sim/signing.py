@@ -22,6 +22,7 @@ from typing import Any
 
 from pymavlink.dialects.v20 import ardupilotmega as mavlink2
 
+from flyer.link.mavlink import MavlinkEndpoint
 from flyer.link.signing import KEY_BYTES, signing_timestamp
 
 UNSIGNED_ACCEPTED = frozenset({mavlink2.MAVLINK_MSG_ID_RADIO_STATUS, mavlink2.MAVLINK_MSG_ID_RADIO})
@@ -77,4 +78,23 @@ class VehicleSigning:
                 "rejected": sig.reject_count, "unsigned_accepted": sig.unsigned_count}  # fmt: skip
 
 
-__all__ = ["UNSIGNED_ACCEPTED", "VehicleSigning"]
+class VehiclePort(MavlinkEndpoint):
+    """The vehicle's end of a udpin link. A serial radio or a TCP client gets the vehicle's
+    packets whether or not its own pass the signing check; over udpin the endpoint learns
+    where to send only from a valid packet, so a GCS whose packets are all dropped for
+    their signing would hear nothing. Here a packet dropped for its signing still tells
+    where the GCS is, as the wire would."""
+
+    def _datagram_from(self, data: bytes, addr: tuple[Any, ...]) -> None:
+        rejected = self.mav.signing.reject_count
+        super()._datagram_from(data, addr)
+        transport = self._transport
+        if (
+            self.url.scheme == "udpin" and self._udp_peer is None and transport is not None
+            and self.mav.signing.reject_count > rejected
+        ):
+            self._udp_peer = addr
+            self._set_writer(lambda d: transport.sendto(d, addr))  # type: ignore[attr-defined]
+
+
+__all__ = ["UNSIGNED_ACCEPTED", "VehiclePort", "VehicleSigning"]

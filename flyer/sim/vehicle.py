@@ -62,7 +62,7 @@ from flyer.sim.records import (
     StatusTextRecord,
     TruthSample,
 )
-from flyer.sim.signing import VehicleSigning
+from flyer.sim.signing import VehiclePort, VehicleSigning
 from flyer.sim.streams import TelemetryStreams
 from flyer.sim.telemetry import (
     EKF_HEALTHY_FLAGS,
@@ -449,7 +449,7 @@ class SimVehicle(TelemetryMixin):
     # ------------------------------------------------------------- running
     async def run(self) -> None:
         """Open the endpoint, fly and stream until cancelled."""
-        endpoint = MavlinkEndpoint(
+        endpoint = VehiclePort(
             self.link_url,
             source_system=self.system_id,
             source_component=self.component_id,

@@ -98,6 +98,12 @@ class VehicleParams:
             self.ready.set()
             return True
         self.failed = True
+        # a vehicle that ignores flyer (signing, target, radio) answers no read at all:
+        # say why first, or "no such parameter" would be the only, misleading, line
+        unread = sum(n not in self.client.values for n in self.profile)
+        for _ in range(unread if not self.client.counters.values_received else 0):
+            self.session.watch.command_result(answered=False)
+        self.session.report_ignored()
         for line in self.problems:
             log.error(line)
         log.error("the parameter profile does not hold: flyer will not arm or steer")

@@ -22,17 +22,15 @@ from flyer.latency.monitor import LinkLatency, RadioStatus
 from flyer.link.mavlink import MavlinkEndpoint, MAVLinkMessage
 from flyer.link.url import LinkUrl
 from flyer.messages import VehicleState, VelocityCommand
+from flyer.vehicle.diagnosis import LinkWatch
+from flyer.vehicle.modes import COPTER_GUIDED, mode_name
+from flyer.vehicle.modes import COPTER_MODES as COPTER_MODES  # re-exported (records.replay)
 from flyer.vehicle.plausibility import TelemetryGate
 
 log = structlog.get_logger("flyer.vehicle")
 
-COPTER_MODES = {
-    0: "STABILIZE", 1: "ACRO", 2: "ALT_HOLD", 3: "AUTO", 4: "GUIDED", 5: "LOITER",
-    6: "RTL", 7: "CIRCLE", 9: "LAND", 11: "DRIFT", 13: "SPORT", 14: "FLIP",
-    15: "AUTOTUNE", 16: "POSHOLD", 17: "BRAKE", 18: "THROW", 20: "GUIDED_NOGPS",
-    21: "SMART_RTL",
-}  # fmt: skip
-GUIDED = 4
+# mode names from the dialect's COPTER_MODE and PX4's encoding (flyer/vehicle/modes.py)
+GUIDED = COPTER_GUIDED
 # PX4 main mode 6 is OFFBOARD; custom_mode holds it in bits 16..23.
 PX4_OFFBOARD = 6 << 16
 
@@ -69,13 +67,10 @@ EKF_READY_FLAGS = (
     mav.EKF_ATTITUDE | mav.EKF_VELOCITY_HORIZ | mav.EKF_POS_HORIZ_REL | mav.EKF_POS_HORIZ_ABS
 )
 
-RESULT_NAMES = {
-    mav.MAV_RESULT_ACCEPTED: "ACCEPTED",
-    mav.MAV_RESULT_TEMPORARILY_REJECTED: "TEMPORARILY_REJECTED",
-    mav.MAV_RESULT_DENIED: "DENIED",
-    mav.MAV_RESULT_UNSUPPORTED: "UNSUPPORTED",
-    mav.MAV_RESULT_FAILED: "FAILED",
-    mav.MAV_RESULT_IN_PROGRESS: "IN_PROGRESS",
+RESULT_NAMES = {  # from the dialect's own enum: ACCEPTED, DENIED, FAILED, ...
+    number: entry.name.removeprefix("MAV_RESULT_")
+    for number, entry in mav.enums["MAV_RESULT"].items()
+    if not entry.name.endswith("_ENUM_END")
 }
 
 
@@ -122,6 +117,8 @@ class VehicleSession:
         # every PARAM_VALUE from the vehicle (flyer.vehicle.params.ParamClient); must not raise
         self.on_param_value: Callable[[MAVLinkMessage, float], None] | None = None
         self.counters = SessionCounters()
+        # why the vehicle would ignore flyer, said once (flyer/vehicle/diagnosis.py)
+        self.watch = LinkWatch(self.endpoint.mav, cfg.target_system, cfg.target_component)
         self._acks: dict[int, asyncio.Future[int]] = {}
         self._seen_texts: set[str] = set()
         self._boot_s = time.monotonic()
@@ -158,12 +155,7 @@ class VehicleSession:
     # ------------------------------------------------------------ derived state
     @property
     def mode_name(self) -> str:
-        if self.custom_mode < 0:
-            return "UNKNOWN"
-        if self.cfg.autopilot == "px4":
-            main_mode = (self.custom_mode >> 16) & 0xFF
-            return "OFFBOARD" if main_mode == 6 else f"PX4:{self.custom_mode:#x}"
-        return COPTER_MODES.get(self.custom_mode, f"MODE{self.custom_mode}")
+        return mode_name(self.cfg.autopilot, self.custom_mode)
 
     @property
     def in_guided(self) -> bool:
@@ -220,6 +212,7 @@ class VehicleSession:
 
     # ---------------------------------------------------------------- receive
     def _on_message(self, msg: MAVLinkMessage, t_rx_s: float) -> None:
+        self.watch.on_packet(msg)
         if self.on_packet is not None:
             self.on_packet(msg, t_rx_s)
         sysid = msg.get_srcSystem()
@@ -457,6 +450,7 @@ class VehicleSession:
         deadline = time.monotonic()
         while True:
             self.send_heartbeat()
+            self.report_ignored()
             deadline += period_s
             await asyncio.sleep(max(0.0, deadline - time.monotonic()))
 
@@ -495,13 +489,21 @@ class VehicleSession:
                 # not wait_for: on 3.11 it can swallow a cancel that meets the answer
                 # (CPython gh-86296), and the task then never ends
                 async with asyncio.timeout(timeout_s):
-                    return await fut
+                    result = await fut
+                self.watch.command_result(answered=True)
+                return result
             except TimeoutError:
                 continue
             finally:
                 if self._acks.get(command) is fut:
                     del self._acks[command]
+        self.watch.command_result(answered=False)
         return None
+
+    def report_ignored(self) -> str | None:
+        """Say once, plainly, why the vehicle ignores flyer (signing, target, radio)."""
+        we_sign = self.endpoint.mav.signing.secret_key is not None
+        return self.watch.report(we_sign, self.latency.timesync.counters.answered)
 
     async def request_telemetry(self) -> None:
         """Ask for the telemetry rates; fall back to REQUEST_DATA_STREAM if refused.
