@@ -159,9 +159,18 @@ sim:                         # the simulated vehicle, used when vehicle.link is 
   home_alt_m: 400            # home altitude above sea level (m)
   carried_north_m: 35        # carried this far north after its first GPS fix (EKF origin) (m)
   carried_east_m: -20        # ... and east: LOCAL_POSITION_NED is about the origin, not home
+  signing_key_file: null     # the MAVLink 2 signing key it holds (as after SETUP_SIGNING); null: none
+  rc_transmitter: true       # the safety pilot's transmitter is on (RC_CHANNELS); false: "RC not found"
   # ArduCopter parameters at power-up (others stock), as a SITL defaults file would set
-  # them. Stock here: flyer's own profile (vehicle.params above) sets what the paper needs.
-  params: {}
+  # them. flyer's own profile (vehicle.params above) sets what the paper needs; these are
+  # the vehicle's own failsafes set up as a field vehicle's should be, the backstop that
+  # `flyer preflight` checks (stock: FS_GCS_ENABLE 0, FENCE_ENABLE 0, RTL_ALT 1500).
+  params:
+    FS_GCS_ENABLE: 1         # GCS failsafe: RTL when flyer's heartbeat stops for FS_GCS_TIMEOUT (5 s)
+    FENCE_ENABLE: 1          # its own fence (FENCE_TYPE 7: altitude, circle, polygon)
+    FENCE_ALT_MAX: 120       # m: at flyer's ceiling (safety.geofence_ceiling_m)
+    FENCE_RADIUS: 300        # m: at flyer's fence (safety.geofence_radius_m)
+    RTL_ALT: 2500            # cm: returns at 25 m, above flyer's 20 m floor
   radio:                     # an emulated SiK radio between flyer and the vehicle
     enabled: false
     baud: 57600              # serial rate at each end

@@ -71,4 +71,10 @@ feedback:
     max_rate_dps: 180
 
 sim:                         # the simulated vehicle carries a gimbal (ArduCopter: MNT1_TYPE)
-  params: {MNT1_TYPE: 1}
+  params:                    # and the failsafes of configs/sim.yaml (the reasons are there)
+    MNT1_TYPE: 1
+    FS_GCS_ENABLE: 1
+    FENCE_ENABLE: 1
+    FENCE_ALT_MAX: 120
+    FENCE_RADIUS: 300
+    RTL_ALT: 2500

@@ -53,6 +53,7 @@ from flyer.messages import VehicleState
 log = structlog.get_logger("flyer.sim")
 
 StateFn = Callable[[float], VehicleState | None]
+HandsFn = Callable[[float], tuple[float, float]]  # now_s -> (left, right) hand angles, deg
 SIM = "sim"
 HEAD_RATE_HZ = 50.0
 HEAD_ZERO_YAW_DEG = 140.0  # the tracker's own zero is arbitrary: recentring removes it
@@ -108,7 +109,8 @@ async def _every(period_s: float, step: Callable[[float], None]) -> None:
 class FakePaddles:
     """A fake Birdly's hands: the scripted pilot, as paddle frames (or lines) on a pty."""
 
-    def __init__(self, cfg: Config, vehicle_state: StateFn, protocol: str) -> None:
+    def __init__(self, cfg: Config, vehicle_state: StateFn, protocol: str,
+                 hands: HandsFn | None = None) -> None:
         from flyer.sim.pilot import Figure8Pilot  # simulation only
 
         p = cfg.inputs.paddles
@@ -120,11 +122,16 @@ class FakePaddles:
         self._period_s = 1.0 / p.rate_hz
         self.seq = 0
         self.frames_out = 0
+        self._hands = hands  # a person's scripted hands instead of the pilot's (preflight)
 
     def _step(self, now_s: float) -> None:
-        hands = self.pilot.sample(self._state(now_s), now_s)
-        left = raw_for_hand_deg(hands.left_deg, self._left)
-        right = raw_for_hand_deg(hands.right_deg, self._right)
+        if self._hands is not None:
+            left_deg, right_deg = self._hands(now_s)
+        else:
+            sample = self.pilot.sample(self._state(now_s), now_s)
+            left_deg, right_deg = sample.left_deg, sample.right_deg
+        left = raw_for_hand_deg(left_deg, self._left)
+        right = raw_for_hand_deg(right_deg, self._right)
         if self.protocol == "ascii":
             data = encode_paddle_line(left, right)
         else:
@@ -326,7 +333,8 @@ class FakePlatform:
 class SimulatedRig:
     """Every fake device the config asks for (`sim` in place of an address)."""
 
-    def __init__(self, cfg: Config, vehicle_state: StateFn) -> None:
+    def __init__(self, cfg: Config, vehicle_state: StateFn,
+                 paddle_hands: HandsFn | None = None) -> None:
         p, h = cfg.inputs.paddles, cfg.inputs.head
         self.paddles: FakePaddles | None = None
         self.joystick: FakeJoystick | None = None
@@ -334,7 +342,7 @@ class SimulatedRig:
         self.opentrack: FakeOpenTrack | None = None
         self.platform: FakePlatform | None = None
         if p.source in ("serial", "ascii") and p.serial.device == SIM:
-            self.paddles = FakePaddles(cfg, vehicle_state, p.source)
+            self.paddles = FakePaddles(cfg, vehicle_state, p.source, paddle_hands)
         if p.source == "joystick" and p.joystick.device == SIM:
             self.joystick = FakeJoystick(cfg, vehicle_state)
         if h.source == "ahrs" and h.serial.device == SIM:
@@ -389,7 +397,10 @@ class SimulatedRig:
         return {name: fake.stats() for name, fake in names.items() if fake is not None}
 
 
-def make_simulated_rig(cfg: Config, vehicle_state: StateFn) -> SimulatedRig | None:
-    """The fake devices the config names with `sim`, or None when there are none."""
-    rig = SimulatedRig(cfg, vehicle_state)
+def make_simulated_rig(
+    cfg: Config, vehicle_state: StateFn, paddle_hands: HandsFn | None = None
+) -> SimulatedRig | None:
+    """The fake devices the config names with `sim`, or None when there are none.
+    `paddle_hands`: the fake Birdly's hands follow it instead of the scripted pilot."""
+    rig = SimulatedRig(cfg, vehicle_state, paddle_hands)
     return rig if rig else None

@@ -1,0 +1,82 @@
+"""`flyer preflight --config FILE [--json OUT] [--apply-params]`: the field day's checklist.
+
+Connects exactly as `flyer run` would, steers nothing, changes nothing on the vehicle
+(unless --apply-params sets the parameter profile), and prints one line per check,
+PASS / WARN / FAIL with the reason, then a verdict. Exit 0: all pass; 1: warnings;
+2: a failure (or a config error). Progress goes to stderr while it waits.
+"""
+
+from __future__ import annotations
+
+import argparse
+import asyncio
+import json
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+from flyer.commands.common import EXIT_USAGE, load_or_report
+
+
+def register(sub: Any) -> None:
+    pf = sub.add_parser("preflight", help="check vehicle, link, signing, failsafes and devices "
+                                          "before a flight: PASS / WARN / FAIL")
+    pf.add_argument("--config", required=True, type=Path, help="YAML config file (as for run)")
+    pf.add_argument("--json", type=Path, default=None, metavar="FILE",
+                    help="also write every check as JSON")
+    pf.add_argument("--apply-params", action="store_true",
+                    help="set the parameter profile (vehicle.params) and verify it")
+    pf.add_argument("--wait-s", type=float, default=10.0, metavar="SECONDS",
+                    help="how long to wait for the vehicle's heartbeat and ready estimator "
+                         "(default 10)")
+    pf.add_argument("--devices-s", type=float, default=6.0, metavar="SECONDS",
+                    help="how long to watch the devices (paddles: move them meanwhile; "
+                         "default 6)")
+    pf.set_defaults(handler=cmd_preflight)
+
+
+def cmd_preflight(args: argparse.Namespace) -> int:
+    cfg = load_or_report(args.config)
+    if cfg is None:
+        return EXIT_USAGE
+    for name, value in (("--wait-s", args.wait_s), ("--devices-s", args.devices_s)):
+        if not 0 < value <= 600:
+            print(f"{name}: must be a positive number of seconds up to 600, got {value:g}",
+                  file=sys.stderr)
+            return EXIT_USAGE
+    from flyer import logs
+    from flyer.preflight.checks import run_checks
+    from flyer.preflight.observe import observe
+    from flyer.preflight.result import exit_status, verdict_line
+
+    logs.configure("error", False)  # the checklist is the output; the logs would repeat it
+    start_s = time.monotonic()
+
+    def say(text: str) -> None:
+        print(f"  [{time.monotonic() - start_s:4.1f} s] {text}", file=sys.stderr, flush=True)
+
+    say(f"preflight of {args.config}: a few seconds")
+    obs = asyncio.run(observe(cfg, say, wait_s=args.wait_s, devices_s=args.devices_s,
+                              apply_params=args.apply_params))  # fmt: skip
+    checks = run_checks(cfg, obs)
+    width = max(len(c.name) for c in checks)
+    for c in checks:
+        print(f"{c.status:4}  {c.name:<{width}}  {c.reason}")
+        for note in c.notes:
+            print(f"      {'':<{width}}  - {note}")
+    verdict = verdict_line(checks)
+    status = exit_status(checks)
+    print(verdict)
+    print("not checked by flyer: propellers (tight, right way round, undamaged), battery "
+          "connectors and straps, airspace and permissions, weather (docs/safety.md)")
+    if args.json is not None:
+        doc = {"config": str(args.config), "verdict": verdict, "exit_status": status,
+               "duration_s": round(time.monotonic() - start_s, 2),
+               "checks": [c.as_dict() for c in checks]}  # fmt: skip
+        try:
+            args.json.write_text(json.dumps(doc, indent=2, default=str) + "\n")
+        except OSError as exc:
+            print(f"--json {args.json}: cannot write ({exc.strerror})", file=sys.stderr)
+            return EXIT_USAGE
+    return status

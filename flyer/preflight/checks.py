@@ -1,0 +1,479 @@
+"""The checks of `flyer preflight`: pure functions, an Observation and the config in, one
+Check (PASS / WARN / FAIL, the reason in a person's words, what to do) out.
+
+Thresholds are named constants with the reason they are what they are; docs/preflight.md
+lists every check.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+
+from pymavlink.dialects.v20 import ardupilotmega as mav
+
+from flyer.config import Config
+from flyer.mapping.authority import binding_lines, effective_limits, turn_authority
+from flyer.preflight.observation import DeviceSeen, Observation
+from flyer.preflight.result import FAIL, PASS, WARN, Check, worst
+from flyer.sim.rc import switch_position
+from flyer.vehicle.diagnosis import ignored_cause, signing_verdict
+from flyer.vehicle.limits import config_limits, limit_params, vehicle_limits
+from flyer.vehicle.modes import COPTER_GUIDED, copter_mode_name
+
+LOSS_WARN_PCT = 5.0  # above this the link is poor before the flight even starts
+GPS_FIX_3D = 3
+GPS_MIN_SATS = 6  # below this ArduPilot's position estimate is marginal (GPS_HDOP_GOOD)
+BATTERY_FAIL_PCT = 30  # a field day's flight starts on a charged battery
+BATTERY_WARN_PCT = 70
+GUID_TIMEOUT_WARN_S = 5.0  # the longest ArduCopter allows (its @Range 0.1 5)
+BANK_WARN_SHARE = 0.9  # a bank bound under 90 % of the config's: noticeably wider turns
+PADDLE_RANGE_DEG = 20.0  # each paddle must reach this far up and down when swept
+PADDLE_REST_DEG = 3.0  # at rest it must read this close to level (calibration's neutral)
+EKF_READY = (mav.EKF_ATTITUDE | mav.EKF_VELOCITY_HORIZ | mav.EKF_POS_HORIZ_REL
+             | mav.EKF_POS_HORIZ_ABS)  # fmt: skip
+
+# the vehicle's own failsafes, a backstop to flyer's
+ARDUPILOT_BACKSTOP = ("FS_GCS_ENABLE", "FS_THR_ENABLE", "FS_THR_VALUE", "GUID_TIMEOUT",
+                      "FENCE_ENABLE", "FENCE_ALT_MAX", "FENCE_RADIUS", "RTL_ALT", "FLTMODE_CH",
+                      *(f"FLTMODE{n}" for n in range(1, 7)))  # fmt: skip
+# PX4: data link loss action, RC loss action, offboard loss timeout, geofence action and
+# distances (0: off), return altitude (src/modules/navigator, commander *_params.c)
+PX4_BACKSTOP = ("NAV_DLL_ACT", "NAV_RCL_ACT", "COM_OF_LOSS_T", "GF_ACTION", "GF_MAX_VER_DIST",
+                "GF_MAX_HOR_DIST", "RTL_RETURN_ALT")  # fmt: skip
+
+
+def param_names(cfg: Config) -> list[str]:
+    """Every parameter preflight reads: the limits, the backstop, the profile."""
+    a = cfg.vehicle.autopilot
+    backstop = PX4_BACKSTOP if a == "px4" else ARDUPILOT_BACKSTOP
+    limits = [p for p, _ in limit_params(a).values()]
+    return list(dict.fromkeys([*limits, *backstop, *cfg.vehicle.params]))
+
+
+def _enum_name(enum: str, value: int, prefix: str) -> str:
+    entry = mav.enums[enum].get(value)
+    return entry.name.removeprefix(prefix) if entry is not None else str(value)
+
+
+def _no_link(name: str, obs: Observation) -> Check | None:
+    if obs.link_error is not None:
+        return Check(name, FAIL, "cannot check: no link to the vehicle (see link)")
+    if obs.heartbeat is None:
+        return Check(name, FAIL, "cannot check: no heartbeat from the vehicle (see link)")
+    return None
+
+
+def _effective(cfg: Config, obs: Observation) -> dict[str, float]:
+    """The values as `flyer run` leaves them: the vehicle's, with the profile set."""
+    values = {n: v for n, v in obs.params.items() if v is not None}
+    values.update(cfg.vehicle.params)
+    return values
+
+
+# ---------------------------------------------------------------------- link
+def check_link(cfg: Config, obs: Observation) -> Check:
+    v = cfg.vehicle
+    if obs.link_error is not None:
+        return Check("link", FAIL, f"{obs.link_error}")
+    if obs.heartbeat is None:
+        why = ""
+        f = obs.facts
+        if f is not None and f.rejected:
+            why = (f"; {f.rejected} packets arrived but flyer dropped each for its signing "
+                   "(see signing)")
+        elif f is not None and f.other_autopilots:
+            s, c = f.other_autopilots[0]
+            why = (f"; an autopilot heartbeats as system {s} component {c}: set "
+                   "vehicle.target_system to it")
+        return Check("link", FAIL, f"no heartbeat from system {v.target_system} on "
+                     f"{obs.link_url} in {obs.waited_s:g} s{why} (is the vehicle powered, the "
+                     "radio paired, the baud rate right?)")
+    hb = obs.heartbeat
+    autopilot = _enum_name("MAV_AUTOPILOT", hb.autopilot, "MAV_AUTOPILOT_")
+    kind = _enum_name("MAV_TYPE", hb.vehicle_type, "MAV_TYPE_")
+    parts = [f"system {hb.system} component {hb.component}, {autopilot} {kind}"]
+    if obs.autopilot_version is not None:
+        major, minor, patch, vtype = obs.autopilot_version
+        parts.append(f"firmware {major}.{minor}.{patch} {vtype}")
+    parts.append(f"mode {hb.mode}")
+    notes: list[str] = []
+    status = PASS
+    px4 = hb.autopilot == mav.MAV_AUTOPILOT_PX4
+    if px4 != (v.autopilot == "px4"):
+        status = FAIL
+        notes.append(f"the vehicle is {autopilot} but vehicle.autopilot is {v.autopilot}: "
+                     "modes and parameters would be read wrong")
+    if obs.rtt_ms is not None:
+        parts.append(f"round trip {obs.rtt_ms:g} ms")
+    else:
+        status = worst((status, WARN))
+        notes.append("TIMESYNC unanswered: no round trip to measure")
+    if obs.loss_pct is not None:
+        parts.append(f"loss {obs.loss_pct:g} %")
+        if obs.loss_pct > LOSS_WARN_PCT:
+            status = worst((status, WARN))
+            notes.append(f"loss {obs.loss_pct:g} % on the ground already (over "
+                         f"{LOSS_WARN_PCT:g} %): antennas, distance, another radio on the net id")
+    if obs.radio is not None:
+        r = obs.radio
+        parts.append(f"radio rssi {r['rssi']}/{r['remrssi']} noise {r['noise']}/{r['remnoise']}")
+    if obs.autopilot_version is None:
+        notes.append("no AUTOPILOT_VERSION answered: firmware version unknown")
+    for line in obs.budget_warnings:
+        status = worst((status, WARN))
+        notes.append(f"radio budget: {line}")
+    return Check("link", status, ", ".join(parts), tuple(notes),
+                 {"url": obs.link_url, "rtt_ms": obs.rtt_ms, "loss_pct": obs.loss_pct,
+                  "radio": obs.radio, "version": obs.autopilot_version})  # fmt: skip
+
+
+# ------------------------------------------------------------------- signing
+def check_signing(cfg: Config, obs: Observation) -> Check:
+    if obs.link_error is not None or obs.facts is None:
+        return Check("signing", FAIL, "cannot check: no link to the vehicle (see link)")
+    status, reason = signing_verdict(obs.facts)
+    f = obs.facts
+    return Check("signing", status, reason, details={
+        "we_sign": f.we_sign, "signed_in": f.signed_in, "good": f.good_signatures,
+        "bad_signature": f.bad_signatures, "rejected": f.rejected})
+
+
+# ---------------------------------------------------------- commands answered
+def check_commands(cfg: Config, obs: Observation) -> Check:
+    if obs.link_error is not None or obs.facts is None:
+        return Check("commands answered", FAIL, "cannot check: no link to the vehicle")
+    f = obs.facts
+    answered = [f"{k}: {a}" for k, a in obs.answers.items()]
+    got_any = (f.commands_answered > 0 or obs.timesync_answered > 0
+               or any(v is not None for v in obs.params.values()))  # fmt: skip
+    if got_any:
+        return Check("commands answered", PASS, "the vehicle answers (" + "; ".join(answered)
+                     + ")", details={"answers": dict(obs.answers)})
+    return Check("commands answered", FAIL, "nothing flyer asked got an answer: "
+                 + ignored_cause(f), details={"answers": dict(obs.answers)})
+
+
+# -------------------------------------------------------------- vehicle health
+def _sensor_names(mask: int) -> list[str]:
+    names = []
+    for bit, entry in mav.enums["MAV_SYS_STATUS_SENSOR"].items():
+        if bit & mask and bit != mav.MAV_SYS_STATUS_PREARM_CHECK and bit & (bit - 1) == 0:
+            names.append(entry.name.removeprefix("MAV_SYS_STATUS_").removeprefix("SENSOR_"))
+    return names
+
+
+def check_health(cfg: Config, obs: Observation) -> Check:
+    gone = _no_link("vehicle health", obs)
+    if gone is not None:
+        return gone
+    fails: list[str] = []
+    warns: list[str] = []
+    good: list[str] = []
+    if obs.ekf_flags is None:
+        fails.append("no EKF_STATUS_REPORT answered")
+    elif obs.ekf_flags & EKF_READY != EKF_READY:
+        missing = [e.name.removeprefix("EKF_") for b, e in mav.enums["EKF_STATUS_FLAGS"].items()
+                   if b & EKF_READY & ~obs.ekf_flags]  # fmt: skip
+        fails.append(f"estimator not ready: no {', '.join(missing)} (EKF_STATUS_REPORT)")
+    else:
+        good.append("estimator ready")
+    if obs.gps is None:
+        fails.append("no GPS_RAW_INT answered")
+    else:
+        fix, sats = obs.gps
+        if fix < GPS_FIX_3D:
+            fails.append(f"GPS: no 3D fix (fix type {fix}, {sats} satellites)")
+        elif sats < GPS_MIN_SATS:
+            warns.append(f"GPS: 3D fix on {sats} satellites only (under {GPS_MIN_SATS})")
+        else:
+            good.append(f"GPS 3D fix, {sats} satellites")
+    if obs.sensors is None:
+        fails.append("no SYS_STATUS answered")
+    else:
+        present, enabled, health = obs.sensors
+        bad = _sensor_names(present & enabled & ~health)
+        if bad:
+            fails.append("sensors unhealthy: " + ", ".join(bad))
+        else:
+            good.append("sensors healthy")
+    if obs.battery is not None:
+        volts, pct = obs.battery
+        text = " ".join(x for x in (f"{volts:.1f} V" if volts else "", f"{pct} %" if pct is not
+                                    None else "") if x)  # fmt: skip
+        if pct is not None and pct < BATTERY_FAIL_PCT:
+            fails.append(f"battery {text}: under {BATTERY_FAIL_PCT} %, charge it")
+        elif pct is not None and pct < BATTERY_WARN_PCT:
+            warns.append(f"battery {text}: under {BATTERY_WARN_PCT} % at the start of a flight")
+        elif text:
+            good.append(f"battery {text}")
+    if obs.prearm_texts:
+        texts = "; ".join(dict.fromkeys(obs.prearm_texts))
+        fails.append(f"the vehicle would refuse to arm: {texts}")
+    elif obs.prearm_ok is False:
+        warns.append("SYS_STATUS says the pre-arm checks fail, with no reason given")
+    else:
+        good.append("no PreArm messages")
+    if obs.heartbeat is not None and obs.heartbeat.armed:
+        warns.append("the vehicle is armed already")
+    status = FAIL if fails else WARN if warns else PASS
+    reason = "; ".join(fails + warns) if fails or warns else ", ".join(good)
+    return Check("vehicle health", status, reason, details={
+        "ekf_flags": obs.ekf_flags, "gps": obs.gps, "battery": obs.battery,
+        "prearm_texts": obs.prearm_texts, "prearm_ok": obs.prearm_ok})
+
+
+# ----------------------------------------------------------------- parameters
+def _backstop_ardupilot(cfg: Config, values: dict[str, float]) -> list[str]:
+    s = cfg.safety
+    out = []
+
+    def have(name: str) -> float | None:
+        return values.get(name)
+
+    gcs = have("FS_GCS_ENABLE")
+    if gcs is not None and int(gcs) == 0:
+        out.append("the vehicle's GCS failsafe is off (FS_GCS_ENABLE 0): if flyer or its "
+                   "radio dies mid-flight, the vehicle hovers after GUID_TIMEOUT until the "
+                   "safety pilot takes over; set FS_GCS_ENABLE 1 (RTL) or 5 (LAND)")
+    thr = have("FS_THR_ENABLE")
+    if thr is not None and int(thr) == 0:
+        out.append("the RC failsafe is off (FS_THR_ENABLE 0): a transmitter that dies does "
+                   "nothing; set FS_THR_ENABLE 1 (RTL)")
+    guid = have("GUID_TIMEOUT")
+    if guid is not None and guid > GUID_TIMEOUT_WARN_S:
+        out.append(f"GUID_TIMEOUT {guid:g} s: the vehicle flies a stale setpoint that long")
+    fence = have("FENCE_ENABLE")
+    if fence is not None and int(fence) == 0:
+        out.append(f"the vehicle's own fence is off (FENCE_ENABLE 0): flyer's "
+                   f"{s.geofence_radius_m:g} m / {s.geofence_ceiling_m:g} m fence has no "
+                   "backstop if flyer fails; set FENCE_ENABLE 1 with FENCE_RADIUS and "
+                   "FENCE_ALT_MAX at or beyond flyer's")
+    elif fence is not None:
+        alt, radius = have("FENCE_ALT_MAX"), have("FENCE_RADIUS")
+        if alt is not None and alt < s.geofence_ceiling_m:
+            out.append(f"FENCE_ALT_MAX {alt:g} m is under flyer's ceiling "
+                       f"(safety.geofence_ceiling_m {s.geofence_ceiling_m:g}): the vehicle's "
+                       "fence would break the flight first; raise it or lower the ceiling")
+        if radius is not None and radius < s.geofence_radius_m:
+            out.append(f"FENCE_RADIUS {radius:g} m is inside flyer's fence "
+                       f"(safety.geofence_radius_m {s.geofence_radius_m:g}); raise it or "
+                       "shrink flyer's")
+    rtl = have("RTL_ALT")
+    if rtl is not None and rtl / 100.0 < s.floor_m:
+        out.append(f"RTL_ALT {rtl:g} cm returns at {rtl / 100:g} m, under flyer's floor "
+                   f"(safety.floor_m {s.floor_m:g}); set RTL_ALT to "
+                   f"{s.floor_m * 100 + 500:g} or more")
+    return out
+
+
+def _backstop_px4(cfg: Config, values: dict[str, float]) -> list[str]:
+    s = cfg.safety
+    out = []
+    if values.get("NAV_DLL_ACT") == 0:
+        out.append("the data-link-loss failsafe is off (NAV_DLL_ACT 0): set it to 2 (Return)")
+    if values.get("NAV_RCL_ACT") == 0:
+        out.append("the RC-loss failsafe is off (NAV_RCL_ACT 0)")
+    if values.get("GF_ACTION") == 0:
+        out.append("the vehicle's geofence does nothing (GF_ACTION 0)")
+    ver, hor = values.get("GF_MAX_VER_DIST"), values.get("GF_MAX_HOR_DIST")
+    if ver is not None and 0 < ver < s.geofence_ceiling_m:
+        out.append(f"GF_MAX_VER_DIST {ver:g} m is under flyer's ceiling {s.geofence_ceiling_m:g}")
+    if hor is not None and 0 < hor < s.geofence_radius_m:
+        out.append(f"GF_MAX_HOR_DIST {hor:g} m is inside flyer's fence {s.geofence_radius_m:g}")
+    rtl = values.get("RTL_RETURN_ALT")
+    if rtl is not None and rtl < s.floor_m:
+        out.append(f"RTL_RETURN_ALT {rtl:g} m is under flyer's floor {s.floor_m:g} m")
+    return out
+
+
+def check_params(cfg: Config, obs: Observation) -> Check:
+    gone = _no_link("parameters", obs)
+    if gone is not None:
+        return gone
+    if obs.params and all(v is None for v in obs.params.values()):
+        return Check("parameters", FAIL, "the vehicle answered no parameter read (see commands "
+                     "answered)")
+    fails: list[str] = []
+    notes: list[str] = []
+    profile = cfg.vehicle.params
+    for name in profile:
+        if obs.params.get(name) is None:
+            fails.append(f"vehicle.params.{name}: the vehicle has no such parameter (no "
+                         "PARAM_VALUE)")
+    fails.extend(obs.params_problems)
+    to_set = [f"{n} {obs.params[n]:g} -> {v:g}" for n, v in profile.items()
+              if obs.params.get(n) is not None and not math.isclose(obs.params[n] or 0.0, v,
+                                                                    rel_tol=1e-6)]  # fmt: skip
+    if obs.params_applied is not None and not obs.params_problems:
+        notes.append(f"profile set and verified now (--apply-params): {len(profile)} values")
+    elif to_set:
+        notes.append("flyer run sets at connect: " + ", ".join(to_set))
+    values = _effective(cfg, obs)
+    px4 = cfg.vehicle.autopilot == "px4"
+    backstop = _backstop_px4(cfg, values) if px4 else _backstop_ardupilot(cfg, values)
+    names = PX4_BACKSTOP if px4 else ARDUPILOT_BACKSTOP[:8]
+    unread = [n for n in names if obs.params.get(n) is None]
+    if unread:
+        backstop.append("not answered: " + ", ".join(unread))
+    status = FAIL if fails else WARN if backstop else PASS
+    if fails or backstop:
+        reason = "; ".join(fails + backstop)
+    else:
+        shown = ", ".join(f"{n} {values[n]:g}" for n in names if n in values)
+        reason = (f"profile of {len(profile)} holds or will be set; failsafes as a backstop: "
+                  f"{shown}") if profile else f"failsafes as a backstop: {shown}"
+    return Check("parameters", status, reason, tuple(notes),
+                 {"read": dict(obs.params), "applied": obs.params_applied})
+
+
+# --------------------------------------------------------------- safety pilot
+def check_safety_pilot(cfg: Config, obs: Observation) -> Check:
+    gone = _no_link("safety pilot", obs)
+    if gone is not None:
+        return gone
+    if obs.rc is None:
+        return Check("safety pilot", FAIL, "no RC_CHANNELS answered: cannot tell whether the "
+                     "safety pilot's transmitter is on")
+    count, pwm, _rssi = obs.rc
+    if count == 0:
+        return Check("safety pilot", FAIL, "no RC: the safety pilot's transmitter is off or "
+                     "not bound (RC_CHANNELS carries no channel); switch it on before anything")
+    auto = cfg.vehicle.auto_takeoff.enabled
+    hb = obs.heartbeat
+    assert hb is not None
+    if cfg.vehicle.autopilot == "px4":
+        if hb.mode == "OFFBOARD" and not auto:
+            return Check("safety pilot", WARN, f"transmitter on ({count} channels), but the "
+                         "vehicle is in OFFBOARD already")
+        return Check("safety pilot", PASS, f"transmitter on ({count} channels), mode {hb.mode}")
+    values = _effective(cfg, obs)
+    channel = int(values.get("FLTMODE_CH", 5))
+    if not 1 <= channel <= count:
+        return Check("safety pilot", WARN, f"transmitter on ({count} channels), but the mode "
+                     f"switch channel FLTMODE_CH {channel} is not among them")
+    position = switch_position(pwm[channel - 1])
+    modes = {n: int(values[f"FLTMODE{n}"]) for n in range(1, 7) if f"FLTMODE{n}" in values}
+    selected = modes.get(position)
+    name = copter_mode_name(selected) if selected is not None else "?"
+    guided_at = [n for n, m in modes.items() if m == COPTER_GUIDED]
+    where = (f"transmitter on ({count} channels), mode switch (channel {channel}, PWM "
+             f"{pwm[channel - 1]}) at position {position}: {name}")
+    if selected == COPTER_GUIDED and not auto:
+        return Check("safety pilot", FAIL, where + ": the safety pilot takes off in a manual "
+                     "mode and switches to GUIDED to hand over; put the switch on another "
+                     "position")
+    if hb.mode == "GUIDED" and not auto:
+        return Check("safety pilot", WARN, where + "; the vehicle is in GUIDED already")
+    if not guided_at and not auto:
+        return Check("safety pilot", WARN, where + "; no switch position selects GUIDED "
+                     "(FLTMODE1-6): the safety pilot cannot hand the vehicle to flyer")
+    hand = f"; GUIDED at position {guided_at[0]}" if guided_at else (
+        "; flyer sets GUIDED itself (vehicle.auto_takeoff)")
+    return Check("safety pilot", PASS, where + hand, details={"rc_pwm": list(pwm[:count])})
+
+
+# ------------------------------------------------------------------- devices
+def _device(cfg: Config, d: DeviceSeen) -> Check:
+    name = d.role
+    if d.role == "gimbal":
+        if d.answer == "ACCEPTED":
+            return Check(name, PASS, f"{d.where}: ACCEPTED")
+        why = " (no mount configured on the vehicle? MNT1_TYPE)" if d.answer == "FAILED" else ""
+        return Check(name, FAIL, f"{d.where}: {d.answer}{why}: the camera will not follow")
+    if d.kind in ("scripted", "none"):
+        return Check(name, PASS, d.answer or d.kind)
+    if not d.opened:
+        return Check(name, FAIL, f"{d.where}: {d.error or 'did not open'} (plugged in? the "
+                     "path under /dev/serial/by-id/?)")
+    if d.role == "platform":
+        if d.samples:
+            return Check(name, PASS, f"{d.where}: port open, {d.answer}")
+        return Check(name, FAIL, f"{d.where}: {d.error}")
+    if d.samples == 0:
+        return Check(name, FAIL, f"{d.where}: open, but no valid frame arrived ({d.rejected} "
+                     "rejected): the baud rate, the protocol (inputs.paddles.source), the wiring")
+    rate = f"{d.samples} frames at {d.rate_hz:g} Hz" if d.rate_hz else f"{d.samples} frames"
+    if d.role != "paddles":
+        if d.rate_hz is not None and d.wanted_hz and d.rate_hz < d.wanted_hz:
+            return Check(name, WARN, f"{d.where}: {rate}, slower than {d.wanted_hz:g} Hz: "
+                         "samples will age out (max_age_s)")
+        return Check(name, PASS, f"{d.where}: {rate}")
+    problems: list[str] = []
+    warns: list[str] = []
+    for side, rng, rest in (("left", d.left_range_deg, d.left_rest_deg),
+                            ("right", d.right_range_deg, d.right_rest_deg)):  # fmt: skip
+        if rng is None or rest is None:
+            continue
+        low, high = rng
+        if low > -PADDLE_RANGE_DEG or high < PADDLE_RANGE_DEG:
+            problems.append(f"the {side} paddle moved only {low:g}..{high:g} deg (not past "
+                            f"+-{PADDLE_RANGE_DEG:g}): was it moved through its range? "
+                            f"(else inputs.paddles.{side}.gain or the wiring)")
+        if abs(rest) > PADDLE_REST_DEG:
+            warns.append(f"the {side} paddle reads {rest:g} deg at rest, not level: its "
+                         f"calibration's neutral_deg is off (flyer calibrate paddles)")
+    if d.rate_hz is not None and d.wanted_hz and d.rate_hz < d.wanted_hz:
+        warns.append(f"{d.rate_hz:g} Hz is slower than {d.wanted_hz:g} Hz: samples will age "
+                     "out (inputs.paddles.max_age_s)")
+    ranges = (f"left {d.left_range_deg[0]:g}..{d.left_range_deg[1]:g} deg, right "
+              f"{d.right_range_deg[0]:g}..{d.right_range_deg[1]:g} deg, at rest "
+              f"{d.left_rest_deg:g} / {d.right_rest_deg:g}") if d.left_range_deg and \
+        d.right_range_deg else ""  # fmt: skip
+    base = f"{d.where}: {rate}; {ranges}"
+    if problems:
+        return Check(name, FAIL, base + "; " + "; ".join(problems + warns))
+    if warns:
+        return Check(name, WARN, base + "; " + "; ".join(warns))
+    return Check(name, PASS, base)
+
+
+def check_devices(cfg: Config, obs: Observation) -> list[Check]:
+    out = []
+    for d in obs.devices:
+        c = _device(cfg, d)
+        out.append(Check(c.name, c.status, c.reason, c.notes, {
+            "where": d.where, "opened": d.opened, "error": d.error, "samples": d.samples,
+            "rejected": d.rejected, "rate_hz": d.rate_hz, "left_range_deg": d.left_range_deg,
+            "right_range_deg": d.right_range_deg, "answer": d.answer}))
+    return out
+
+
+# ------------------------------------------------------------------- envelope
+def check_envelope(cfg: Config, obs: Observation) -> Check:
+    s, c = cfg.safety, cfg.controller
+    base = (f"floor {s.floor_m:g} m (pushed up to {s.floor_max_mps:g} m/s), fence "
+            f"{s.geofence_radius_m:g} m radius and {s.geofence_ceiling_m:g} m ceiling about "
+            f"home, speed at most {s.max_speed_mps:g} m/s, climb {s.max_climb_mps:g}, descent "
+            f"{s.max_descent_mps:g}")
+    cl = config_limits(cfg)
+    values = _effective(cfg, obs)
+    limits, missing = vehicle_limits(cfg.vehicle.autopilot, values, cl)
+    auth = turn_authority(effective_limits(limits, cl), c.speed_mps, c.yaw_gain,
+                          math.radians(c.max_bank_deg), math.radians(c.max_pitch_deg))
+    bank = math.degrees(auth.max_bank_rad)
+    turn = (f"; at {auth.speed_mps:g} m/s the vehicle's limits leave a bank of {bank:.1f} deg "
+            f"(of {c.max_bank_deg:g})")
+    notes = tuple(binding_lines(auth))
+    details = auth.as_dict()
+    if len(missing) == len(limit_params(cfg.vehicle.autopilot)):
+        return Check("envelope", WARN, base + "; the vehicle's limits are unknown (no "
+                     "parameter answered): flyer flies within the config's own", notes, details)
+    if bank < BANK_WARN_SHARE * c.max_bank_deg or auth.speed_mps < c.speed_mps - 1e-6:
+        return Check("envelope", WARN, base + turn + ": wider turns than the config's",
+                     notes, details)
+    return Check("envelope", PASS, base + turn, notes, details)
+
+
+CHECKS: tuple[Callable[[Config, Observation], Check], ...] = (
+    check_link, check_signing, check_commands, check_health, check_params,
+    check_safety_pilot,
+)
+
+
+def run_checks(cfg: Config, obs: Observation) -> list[Check]:
+    """Every check, in the checklist's order."""
+    return [*(f(cfg, obs) for f in CHECKS), *check_devices(cfg, obs), check_envelope(cfg, obs)]
+
+
+__all__ = ["param_names", "run_checks"]
