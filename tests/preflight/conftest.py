@@ -32,3 +32,14 @@ async def sim_vehicle_gcs():
 
 
 __all__ = ["mav"]
+
+
+@pytest.fixture(autouse=True)
+def _logging_restored():
+    """`flyer preflight` configures logging for the process (warnings off): put it back, so
+    a later test's captured warnings still arrive."""
+    import structlog
+
+    saved = structlog.get_config()
+    yield
+    structlog.configure(**saved)

@@ -22,7 +22,7 @@ async def test_a_signing_vehicle_and_an_unsigned_flyer_is_named(fly, make_config
                            and flight.daemon.session.watch.said is not None, 30, "the line")
         summary = await flight.finish()
     said = [w for w in _warnings(logs) if w.startswith("the vehicle ignores flyer")]
-    assert len(said) == 1, said  # once, not per retry
+    assert said == [flight.daemon.session.watch.said]  # once, not per retry
     assert "the vehicle signs its packets" in said[0] and "safety.signing_key_file" in said[0]
     # what the vehicle did with flyer's packets: dropped every one for its signing
     assert flight.vehicle.signing.counts()["rejected"] > 3
@@ -39,7 +39,7 @@ async def test_a_signing_flyer_and_an_unsigned_vehicle_is_named(fly, make_config
                            and flight.daemon.session.watch.said is not None, 30, "the line")
         await flight.finish()
     said = [w for w in _warnings(logs) if "drops every packet" in w]
-    assert len(said) == 1, _warnings(logs)
+    assert said == [flight.daemon.session.watch.said]
     assert "flyer signs but the vehicle does not" in said[0]
     assert flight.daemon.phase == Phase.WAITING
 
@@ -53,7 +53,7 @@ async def test_a_key_mismatch_is_named(fly, make_config, tmp_path):
                            and flight.daemon.session.watch.said is not None, 30, "the line")
         await flight.finish()
     said = [w for w in _warnings(logs) if "key mismatch" in w]
-    assert len(said) == 1, _warnings(logs)
+    assert said == [flight.daemon.session.watch.said]
     assert flight.vehicle.signing.counts()["bad_signature"] > 0
 
 

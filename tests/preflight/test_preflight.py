@@ -1,0 +1,373 @@
+"""flyer preflight against the simulated vehicle over loopback and fake devices on ptys:
+each check passes, and fails with its plain reason (flyer/preflight/checks.py)."""
+
+import asyncio
+import contextlib
+import json
+import math
+import os
+import tty
+from pathlib import Path
+
+import pytest
+import yaml
+
+from flyer.cli import main
+from flyer.devices.protocols import encode_paddle_frame
+from flyer.link.url import parse_link_url
+from flyer.preflight.checks import run_checks
+from flyer.preflight.observe import observe
+from flyer.preflight.result import FAIL, ORDER, PASS, WARN
+from flyer.sim.vehicle import SimVehicle
+
+ROOT = Path(__file__).resolve().parents[2]
+KEY = bytes(range(32))
+OTHER = bytes(range(1, 33))
+
+
+async def _checks(cfg, link_url=None, **options):
+    said = []
+    obs = await observe(cfg, said.append, link_url=link_url,
+                        wait_s=options.pop("wait_s", 8.0),
+                        devices_s=options.pop("devices_s", 0.3), **options)
+    assert said, "no progress was shown while it waited"
+    return {c.name: c for c in run_checks(cfg, obs)}, obs
+
+
+def _key(tmp_path, key=KEY, name="flyer.key"):
+    path = tmp_path / name
+    path.write_bytes(key)
+    return str(path)
+
+
+# ------------------------------------------------------------------ the configs
+def test_sim_yaml_passes_and_the_json_has_every_check(tmp_path, capsys):
+    out = tmp_path / "preflight.json"
+    status = main(["preflight", "--config", str(ROOT / "configs" / "sim.yaml"),
+                   "--json", str(out), "--devices-s", "0.5"])
+    text = capsys.readouterr().out
+    assert status == 0, text
+    doc = json.loads(out.read_text())
+    names = [c["name"] for c in doc["checks"]]
+    for name in ORDER:
+        if name != "devices":
+            assert name in names
+    assert "paddles" in names  # the devices: scripted here
+    assert all(c["status"] == PASS for c in doc["checks"]), text
+    assert doc["exit_status"] == 0 and doc["verdict"].startswith("READY")
+    status_lines = [line for line in text.splitlines() if line[:4] in (PASS, WARN, FAIL)]
+    assert len(status_lines) == len(names)  # one line per check
+    assert all(line.startswith(PASS) for line in status_lines)
+    assert "propellers" in text and "airspace" in text  # what it cannot check, said
+
+
+def test_sim_devices_yaml_passes_with_the_fake_devices(tmp_path, capsys):
+    out = tmp_path / "preflight.json"
+    status = main(["preflight", "--config", str(ROOT / "configs" / "sim-devices.yaml"),
+                   "--json", str(out), "--devices-s", "4"])
+    text = capsys.readouterr().out
+    assert status == 0, text
+    checks = {c["name"]: c for c in json.loads(out.read_text())["checks"]}
+    for name in ("paddles", "head tracker", "platform", "gimbal"):
+        assert checks[name]["status"] == PASS, checks[name]
+    paddles = checks["paddles"]["details"]
+    # the fake person swept both paddles through +-40 deg and back to level
+    assert paddles["left_range_deg"][0] <= -30 and paddles["left_range_deg"][1] >= 30
+    assert paddles["samples"] > 50
+
+
+def test_a_field_config_with_a_missing_port_fails_on_that_line(tmp_path, capsys):
+    data = yaml.safe_load((ROOT / "configs" / "field.yaml").read_text())
+    data["vehicle"]["link"] = f"serial:{tmp_path / 'radio'}:57600"  # no radio plugged in
+    data["inputs"]["paddles"]["serial"]["device"] = str(tmp_path / "paddles")
+    data["inputs"]["head"]["serial"]["device"] = str(tmp_path / "head")
+    data["feedback"]["platform"]["serial"]["device"] = str(tmp_path / "platform")
+    cfg = tmp_path / "field.yaml"
+    cfg.write_text(yaml.safe_dump(data))
+    out = tmp_path / "preflight.json"
+    status = main(["preflight", "--config", str(cfg), "--json", str(out), "--wait-s", "1",
+                   "--devices-s", "0.5"])
+    text = capsys.readouterr().out
+    assert status == 2
+    lines = {line.split()[1]: line for line in text.splitlines() if line[:4] in ("PASS", "WARN",
+                                                                                   "FAIL")}
+    assert lines["paddles"].startswith(FAIL)
+    assert f"inputs.paddles.serial.device {tmp_path / 'paddles'}: not there" in lines["paddles"]
+    assert lines["platform"].startswith(FAIL) and "not there" in lines["platform"]
+    assert lines["link"].startswith(FAIL) and "no such device" in lines["link"]
+    checks = json.loads(out.read_text())["checks"]
+    assert {c["name"] for c in checks} >= {"link", "signing", "paddles", "envelope"}
+
+
+# ------------------------------------------------------------------------ link
+async def test_link_fails_with_nobody_there(make_config):
+    cfg = make_config(vehicle={"link": "udpout:127.0.0.1:9", "auto_takeoff": {"enabled": False}})
+    checks, _ = await _checks(cfg, wait_s=1.0)
+    link = checks["link"]
+    assert link.status == FAIL and "no heartbeat from system 1" in link.reason
+    assert checks["commands answered"].status == FAIL
+
+
+async def test_link_names_the_system_that_does_heartbeat(make_config):
+    cfg = make_config(vehicle={"target_system": 7})
+    checks, _ = await _checks(cfg, wait_s=2.0)
+    link = checks["link"]
+    assert link.status == FAIL
+    assert "an autopilot heartbeats as system 1 component 1" in link.reason
+    assert "vehicle.target_system" in link.reason
+
+
+# --------------------------------------------------------------------- signing
+async def test_signing_passes_with_the_same_key(make_config, tmp_path):
+    key = _key(tmp_path)
+    cfg = make_config(safety={"signing_key_file": key}, sim={"signing_key_file": key})
+    checks, obs = await _checks(cfg)
+    assert checks["signing"].status == PASS, checks["signing"].reason
+    assert "same key" in checks["signing"].reason and obs.facts.good_signatures > 10
+    assert checks["commands answered"].status == PASS
+
+
+async def test_signing_fails_when_the_vehicle_signs_and_flyer_does_not(make_config, tmp_path):
+    cfg = make_config(sim={"signing_key_file": _key(tmp_path)})
+    checks, _ = await _checks(cfg, wait_s=3.0)
+    sig = checks["signing"]
+    assert sig.status == FAIL and "the vehicle signs its packets" in sig.reason
+    assert "safety.signing_key_file" in sig.reason and "SETUP_SIGNING" in sig.reason
+    cmd = checks["commands answered"]
+    assert cmd.status == FAIL and "nothing flyer asked got an answer: signing" in cmd.reason
+
+
+async def test_signing_fails_when_flyer_signs_and_the_vehicle_does_not(make_config, tmp_path):
+    cfg = make_config(safety={"signing_key_file": _key(tmp_path)})
+    checks, _ = await _checks(cfg, wait_s=2.0)
+    sig = checks["signing"]
+    assert sig.status == FAIL and "flyer signs but the vehicle does not" in sig.reason
+    assert "packets arrived but flyer dropped each for its signing" in checks["link"].reason
+
+
+async def test_signing_names_a_key_mismatch(make_config, tmp_path):
+    cfg = make_config(safety={"signing_key_file": _key(tmp_path)},
+                      sim={"signing_key_file": _key(tmp_path, OTHER, "other.key")})
+    checks, _ = await _checks(cfg, wait_s=2.0)
+    sig = checks["signing"]
+    assert sig.status == FAIL and sig.reason.startswith("key mismatch")
+
+
+# -------------------------------------------------------------- vehicle health
+async def test_health_passes_on_a_ready_vehicle(make_config):
+    checks, obs = await _checks(make_config())
+    health = checks["vehicle health"]
+    assert health.status == PASS, health.reason
+    assert "estimator ready" in health.reason and "12 satellites" in health.reason
+    assert obs.prearm_texts == []
+
+
+async def test_health_fails_with_the_vehicles_own_prearm_reasons(make_config):
+    cfg = make_config(sim={"ekf_ready_s": 120})  # the estimator never gets ready here
+    checks, obs = await _checks(cfg, wait_s=1.0)
+    health = checks["vehicle health"]
+    assert health.status == FAIL
+    assert "estimator not ready" in health.reason
+    assert "PreArm: " in health.reason  # what the vehicle said after RUN_PREARM_CHECKS
+    assert any(t.startswith("PreArm: ") for t in obs.prearm_texts)
+
+
+# ------------------------------------------------------------------ parameters
+async def test_parameters_pass_with_the_backstop_set(make_config):
+    checks, _ = await _checks(make_config())
+    params = checks["parameters"]
+    assert params.status == PASS, params.reason
+    assert "FS_GCS_ENABLE 1" in params.reason
+    assert any("flyer run sets at connect: WPNAV_SPEED 1000 -> 1300" in n for n in params.notes)
+
+
+async def test_parameters_warn_on_stock_failsafes(make_config):
+    cfg = make_config(sim={"params": {"FS_GCS_ENABLE": 0, "FENCE_ENABLE": 0, "RTL_ALT": 1500}})
+    checks, _ = await _checks(cfg)
+    params = checks["parameters"]
+    assert params.status == WARN
+    assert "GCS failsafe is off (FS_GCS_ENABLE 0)" in params.reason
+    assert "own fence is off (FENCE_ENABLE 0)" in params.reason
+    assert "RTL_ALT 1500 cm returns at 15 m, under flyer's floor" in params.reason
+
+
+async def test_parameters_warn_on_a_fence_inside_flyers(make_config):
+    cfg = make_config(sim={"params": {"FENCE_ALT_MAX": 60}})
+    checks, _ = await _checks(cfg)
+    assert checks["parameters"].status == WARN
+    assert "FENCE_ALT_MAX 60 m is under flyer's ceiling" in checks["parameters"].reason
+
+
+async def test_parameters_fail_on_a_name_the_vehicle_lacks(make_config):
+    cfg = make_config(vehicle={"params": {"WPNAV_SPEED": 1300, "NOT_A_PARAM": 1}})
+    checks, _ = await _checks(cfg)
+    params = checks["parameters"]
+    assert params.status == FAIL
+    assert "vehicle.params.NOT_A_PARAM: the vehicle has no such parameter" in params.reason
+
+
+async def test_apply_params_sets_the_profile_and_the_vehicle_holds_it(make_config):
+    cfg = make_config()
+    vehicle = SimVehicle(cfg.sim, parse_link_url("udpin:127.0.0.1:0"))
+    task = asyncio.create_task(vehicle.run())
+    try:
+        port = await asyncio.wait_for(vehicle.started(), 5)
+        url = parse_link_url(f"udpout:127.0.0.1:{port}")
+        await _checks(cfg, link_url=url)
+        assert vehicle.params["WPNAV_ACCEL"] == 250  # read-only without --apply-params
+        assert vehicle.params.sets == 0 and not vehicle.setpoints
+        assert vehicle.mode.name == "STABILIZE"
+        checks, _ = await _checks(cfg, link_url=url, apply_params=True)
+        assert vehicle.params["WPNAV_ACCEL"] == 1000 and vehicle.params["ANGLE_MAX"] == 4500
+        assert checks["parameters"].status == PASS
+        assert any("set and verified" in n for n in checks["parameters"].notes)
+        assert not vehicle.armed and not vehicle.setpoints  # still steered nothing
+    finally:
+        task.cancel()
+        with contextlib.suppress(asyncio.CancelledError):
+            await task
+
+
+# ---------------------------------------------------------------- safety pilot
+async def test_safety_pilot_passes_with_the_transmitter_on_and_guided_on_the_switch(make_config):
+    cfg = make_config(vehicle={"auto_takeoff": {"enabled": False}},
+                      sim={"params": {"FLTMODE3": 4}})
+    checks, _ = await _checks(cfg)
+    pilot = checks["safety pilot"]
+    assert pilot.status == PASS, pilot.reason
+    assert "position 1: STABILIZE" in pilot.reason and "GUIDED at position 3" in pilot.reason
+
+
+async def test_safety_pilot_fails_with_the_transmitter_off(make_config):
+    checks, _ = await _checks(make_config(sim={"rc_transmitter": False}))
+    pilot = checks["safety pilot"]
+    assert pilot.status == FAIL and "transmitter is off" in pilot.reason
+    assert "PreArm: RC not found" in checks["vehicle health"].reason
+
+
+async def test_safety_pilot_fails_with_the_switch_on_guided(make_config):
+    cfg = make_config(vehicle={"auto_takeoff": {"enabled": False}},
+                      sim={"params": {"FLTMODE1": 4}})
+    checks, _ = await _checks(cfg)
+    pilot = checks["safety pilot"]
+    assert pilot.status == FAIL and "position 1: GUIDED" in pilot.reason
+    assert "takes off in a manual mode" in pilot.reason
+
+
+async def test_safety_pilot_warns_when_no_position_hands_over(make_config):
+    checks, _ = await _checks(make_config(vehicle={"auto_takeoff": {"enabled": False}}))
+    pilot = checks["safety pilot"]
+    assert pilot.status == WARN and "no switch position selects GUIDED" in pilot.reason
+
+
+# --------------------------------------------------------------------- devices
+class _PtyPaddles:
+    """A paddle device on a pty writing frames of `hands(t)` (raw degrees) at 50 Hz."""
+
+    def __init__(self, hands):
+        self.master, slave = os.openpty()
+        tty.setraw(slave)
+        os.set_blocking(self.master, False)
+        self.path = os.ttyname(slave)
+        self.slave = slave
+        self.hands = hands
+
+    async def run(self):
+        seq, t0 = 0, asyncio.get_running_loop().time()
+        while True:
+            left, right = self.hands(asyncio.get_running_loop().time() - t0)
+            with contextlib.suppress(OSError):
+                os.write(self.master, encode_paddle_frame(seq, left, right))
+            seq = (seq + 1) & 0xFF
+            await asyncio.sleep(0.02)
+
+    def close(self):
+        for fd in (self.master, self.slave):
+            with contextlib.suppress(OSError):
+                os.close(fd)
+
+
+@pytest.mark.parametrize("moved", [True, False])
+async def test_paddles_pass_when_swept_and_fail_when_not(make_config, moved):
+    def hands(t):
+        if not moved or t > 2.0:
+            return 0.0, 0.0
+        a = 35.0 * math.sin(math.tau * t / 2.0)
+        return a, a
+
+    dev = _PtyPaddles(hands)
+    writer = asyncio.create_task(dev.run())
+    try:
+        cfg = make_config(inputs={"paddles": {"source": "serial",
+                                              "serial": {"device": dev.path}}})
+        checks, _ = await _checks(cfg, devices_s=3.0)
+    finally:
+        writer.cancel()
+        with contextlib.suppress(asyncio.CancelledError):
+            await writer
+        dev.close()
+    paddles = checks["paddles"]
+    if moved:
+        assert paddles.status == PASS, paddles.reason
+    else:
+        assert paddles.status == FAIL
+        assert "the left paddle moved only 0..0 deg" in paddles.reason
+
+
+async def test_paddles_warn_when_the_neutral_is_off(make_config):
+    def hands(t):  # swept, but at rest the left reads 7 deg up: its neutral is off
+        if t > 2.0:
+            return 7.0, 0.0
+        a = 35.0 * math.sin(math.tau * t / 2.0)
+        return a, a
+
+    dev = _PtyPaddles(hands)
+    writer = asyncio.create_task(dev.run())
+    try:
+        cfg = make_config(inputs={"paddles": {"source": "serial",
+                                              "serial": {"device": dev.path}}})
+        checks, _ = await _checks(cfg, devices_s=3.0)
+    finally:
+        writer.cancel()
+        with contextlib.suppress(asyncio.CancelledError):
+            await writer
+        dev.close()
+    paddles = checks["paddles"]
+    assert paddles.status == WARN
+    assert "the left paddle reads 7 deg at rest" in paddles.reason
+    assert "neutral_deg" in paddles.reason
+
+
+async def test_head_tracker_fails_when_silent(make_config):
+    dev = _PtyPaddles(lambda t: (0.0, 0.0))  # a port that never writes
+    try:
+        cfg = make_config(inputs={"head": {"source": "ahrs", "serial": {"device": dev.path}}})
+        checks, _ = await _checks(cfg, devices_s=1.0)
+    finally:
+        dev.close()
+    head = checks["head tracker"]
+    assert head.status == FAIL and "no valid frame arrived" in head.reason
+
+
+async def test_gimbal_fails_without_a_mount(make_config):
+    cfg = make_config(feedback={"gimbal": {"enabled": True}})  # MNT1_TYPE stock 0
+    checks, _ = await _checks(cfg)
+    gimbal = checks["gimbal"]
+    assert gimbal.status == FAIL and "FAILED" in gimbal.reason and "MNT1_TYPE" in gimbal.reason
+
+
+# -------------------------------------------------------------------- envelope
+async def test_envelope_passes_with_the_profile(make_config):
+    checks, _ = await _checks(make_config())
+    env = checks["envelope"]
+    assert env.status == PASS, env.reason
+    assert "floor 20 m" in env.reason and "300 m radius" in env.reason
+
+
+async def test_envelope_warns_when_stock_limits_bound_the_turn(make_config):
+    cfg = make_config()  # the vehicle's stock limits: no profile
+    cfg = cfg.model_copy(update={"vehicle": cfg.vehicle.model_copy(update={"params": {}})})
+    checks, _ = await _checks(cfg)
+    env = checks["envelope"]
+    assert env.status == WARN and "wider turns than the config's" in env.reason
+    assert any("WPNAV_ACCEL" in n for n in env.notes)
