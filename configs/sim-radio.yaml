@@ -164,8 +164,13 @@ sim:                         # the simulated vehicle, used when vehicle.link is 
   carried_north_m: 35        # carried this far north after its first GPS fix (EKF origin) (m)
   carried_east_m: -20        # ... and east: LOCAL_POSITION_NED is about the origin, not home
   # ArduCopter parameters at power-up (others stock), as a SITL defaults file would set
-  # them. Stock here: flyer's own profile (vehicle.params above) sets what the paper needs.
-  params: {}
+  # them: the vehicle's own failsafes as configs/sim.yaml sets them (the reasons are there).
+  params:
+    FS_GCS_ENABLE: 1
+    FENCE_ENABLE: 1
+    FENCE_ALT_MAX: 120
+    FENCE_RADIUS: 300
+    RTL_ALT: 2500
   radio:                     # an emulated SiK radio between flyer and the vehicle
     enabled: true
     baud: 57600              # serial rate at each end

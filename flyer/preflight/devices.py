@@ -121,7 +121,10 @@ async def observe_devices(
             platform_seen = DeviceSeen("platform", "serial",
                                        f"feedback.platform.serial.device {pf.serial.device}")
             tasks.append(asyncio.create_task(platform.run(), name="preflight-platform"))
-        await asyncio.sleep(window_s)
+        if tasks:
+            await _watch(window_s, say, paddles_out if paddle_seen is not None else None)
+        else:
+            await asyncio.sleep(window_s)
         end_s = time.monotonic()
         if platform is not None and platform_seen is not None:
             await _level_frame(platform, platform_seen)
@@ -158,6 +161,19 @@ async def observe_devices(
         seen.insert(0, DeviceSeen("paddles", p.source, f"inputs.paddles.source {p.source}",
                                   opened=True, answer=what))  # fmt: skip
     return seen
+
+
+async def _watch(window_s: float, say: Callable[[str], None], paddles: _Recorder | None) -> None:
+    """The device window, saying every 2 s what the paddles have shown so far."""
+    end_s = time.monotonic() + window_s
+    while (left_s := end_s - time.monotonic()) > 0:
+        await asyncio.sleep(min(2.0, left_s))
+        left_s = end_s - time.monotonic()
+        if paddles is not None and left_s > 0.5:
+            lo, hi = paddles.left, paddles.right
+            seen = (f"left {lo[0]:.0f}..{lo[1]:.0f}, right {hi[0]:.0f}..{hi[1]:.0f} deg"
+                    if paddles.count else "no frame yet")
+            say(f"paddles: {seen}; {left_s:.0f} s more")
 
 
 def _paddle_result(paddles: Any, out: _Recorder, seen: DeviceSeen, end_s: float) -> None:
