@@ -121,10 +121,8 @@ async def observe_devices(
             platform_seen = DeviceSeen("platform", "serial",
                                        f"feedback.platform.serial.device {pf.serial.device}")
             tasks.append(asyncio.create_task(platform.run(), name="preflight-platform"))
-        if tasks:
+        if tasks:  # nothing to watch (scripted paddles, no head, no platform): no wait
             await _watch(window_s, say, paddles_out if paddle_seen is not None else None)
-        else:
-            await asyncio.sleep(window_s)
         end_s = time.monotonic()
         if platform is not None and platform_seen is not None:
             await _level_frame(platform, platform_seen)
