@@ -668,6 +668,8 @@ class Daemon:
                 # the vehicle's system, another component (gimbal, camera): not its state
                 "other_component_packets": s.counters.other_component if s else 0,
                 "signing": _signing_counts(s.endpoint.mav) if s else None,
+                # why the vehicle ignored flyer, as said once (flyer/vehicle/diagnosis.py)
+                "ignored_because": s.watch.said if s else None,
             },
             "devices": devices_summary(
                 paddles=self.paddle_source, head=self.head_source,

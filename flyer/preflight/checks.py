@@ -16,10 +16,9 @@ from flyer.config import Config
 from flyer.mapping.authority import binding_lines, effective_limits, turn_authority
 from flyer.preflight.observation import DeviceSeen, Observation
 from flyer.preflight.result import FAIL, PASS, WARN, Check, worst
-from flyer.sim.rc import switch_position
 from flyer.vehicle.diagnosis import ignored_cause, signing_verdict
 from flyer.vehicle.limits import config_limits, limit_params, vehicle_limits
-from flyer.vehicle.modes import COPTER_GUIDED, copter_mode_name
+from flyer.vehicle.modes import COPTER_GUIDED, copter_mode_name, switch_position
 
 LOSS_WARN_PCT = 5.0  # above this the link is poor before the flight even starts
 GPS_FIX_3D = 3

@@ -12,21 +12,13 @@ arming checks say "RC not found" (libraries/AP_Arming/AP_Arming.cpp `rc_checks`)
 from __future__ import annotations
 
 from flyer.sim.params import ParamStore
+from flyer.vehicle.modes import switch_position
 
 CHANNELS = 16
 CENTRE_PWM = 1500
 THROTTLE_LOW_PWM = 1000
 # the PWM in the middle of each switch position (RC_Channel::read_mode_switch's bands)
 POSITION_PWM = (1165, 1295, 1425, 1555, 1685, 1815)
-_BANDS = (1231, 1361, 1491, 1621, 1750)
-
-
-def switch_position(pwm: int) -> int:
-    """1..6, as RC_Channel::read_mode_switch bands the PWM."""
-    for n, upper in enumerate(_BANDS, start=1):
-        if pwm < upper:
-            return n
-    return 6
 
 
 class RcInput:
@@ -66,4 +58,4 @@ class RcInput:
         return not self.transmitter_on or self.pwm[2] < self.params["FS_THR_VALUE"]
 
 
-__all__ = ["CHANNELS", "POSITION_PWM", "RcInput", "switch_position"]
+__all__ = ["CHANNELS", "POSITION_PWM", "RcInput"]

@@ -54,6 +54,19 @@ def px4_mode_name(custom_mode: int) -> str:
     return name
 
 
+# RC_Channel::read_mode_switch (libraries/RC_Channel/RC_Channel.cpp): the six positions
+# PWM bands of ArduPilot's flight mode switch; position n selects FLTMODEn
+_SWITCH_BANDS = (1231, 1361, 1491, 1621, 1750)
+
+
+def switch_position(pwm: int) -> int:
+    """1..6, as RC_Channel::read_mode_switch bands the mode channel's PWM."""
+    for n, upper in enumerate(_SWITCH_BANDS, start=1):
+        if pwm < upper:
+            return n
+    return 6
+
+
 def mode_name(autopilot: str, custom_mode: int) -> str:
     """The name a person reads; UNKNOWN before the first heartbeat (custom_mode < 0)."""
     if custom_mode < 0:
@@ -62,4 +75,4 @@ def mode_name(autopilot: str, custom_mode: int) -> str:
 
 
 __all__ = ["COPTER_GUIDED", "COPTER_MODES", "PX4_MAIN_MODES", "copter_mode_name", "mode_name",
-           "px4_mode_name"]
+           "px4_mode_name", "switch_position"]

@@ -115,6 +115,8 @@ async def test_link_names_the_system_that_does_heartbeat(make_config):
     assert link.status == FAIL
     assert "an autopilot heartbeats as system 1 component 1" in link.reason
     assert "vehicle.target_system" in link.reason
+    commands = checks["commands answered"]
+    assert commands.status == FAIL and "wrong target system" in commands.reason
 
 
 # --------------------------------------------------------------------- signing
@@ -371,3 +373,12 @@ async def test_envelope_warns_when_stock_limits_bound_the_turn(make_config):
     env = checks["envelope"]
     assert env.status == WARN and "wider turns than the config's" in env.reason
     assert any("WPNAV_ACCEL" in n for n in env.notes)
+
+
+async def test_link_shows_the_radio_through_the_emulated_sik_pair(make_config):
+    cfg = make_config(sim={"radio": {"enabled": True}}, vehicle={"telemetry_hz": 10})
+    checks, obs = await _checks(cfg)
+    link = checks["link"]
+    assert link.status == PASS, link.reason
+    assert obs.radio is not None and "radio rssi" in link.reason
+    assert obs.rtt_ms is not None and obs.rtt_ms > 10  # the TDM windows, not loopback's 0.3 ms

@@ -28,6 +28,7 @@ async def test_a_signing_vehicle_and_an_unsigned_flyer_is_named(fly, make_config
     assert flight.vehicle.signing.counts()["rejected"] > 3
     assert flight.vehicle.mode.name != "GUIDED" and not flight.vehicle.setpoints_obeyed()
     assert summary["vehicle_params"]["failed"]
+    assert summary["link"]["ignored_because"] == said[0]  # in the summary and flight folder
 
 
 async def test_a_signing_flyer_and_an_unsigned_vehicle_is_named(fly, make_config, tmp_path):

@@ -2,8 +2,8 @@
 
 from pymavlink.dialects.v20 import ardupilotmega as mav
 
-from flyer.sim.rc import POSITION_PWM, switch_position
-from flyer.vehicle.modes import mode_name
+from flyer.sim.rc import POSITION_PWM
+from flyer.vehicle.modes import mode_name, switch_position
 
 
 def test_copter_modes_the_old_table_missed_are_named():
