@@ -392,7 +392,8 @@ def _device(cfg: Config, d: DeviceSeen) -> Check:
     if d.samples == 0:
         return Check(name, FAIL, f"{d.where}: open, but no valid frame arrived ({d.rejected} "
                      "rejected): the baud rate, the protocol (inputs.paddles.source), the wiring")
-    rate = f"{d.samples} frames at {d.rate_hz:g} Hz" if d.rate_hz else f"{d.samples} frames"
+    unit = "poses" if d.role == "head tracker" else "frames"
+    rate = f"{d.samples} {unit} at {d.rate_hz:g} Hz" if d.rate_hz else f"{d.samples} {unit}"
     if d.role != "paddles":
         if d.rate_hz is not None and d.wanted_hz and d.rate_hz < d.wanted_hz:
             return Check(name, WARN, f"{d.where}: {rate}, slower than {d.wanted_hz:g} Hz: "
