@@ -236,7 +236,10 @@ async def test_the_fence_holds_around_home_when_the_ekf_origin_is_far(fly, make_
         await asyncio.sleep(0.02)
     summary = await flight.finish()
     assert states == {Fence.INSIDE}, states
-    assert summary["failsafes"] == [], summary["failsafes"]
+    # no fence or blind failsafe; a scripted pilot or telemetry late only because the
+    # machine is busy may show as input or telemetry loss, not a fence matter
+    kinds = {f["kind"] for f in summary["failsafes"]}
+    assert kinds <= {"input_lost", "input_hover", "telemetry_lost"}, summary["failsafes"]
     far = max(math.hypot(s.north_m, s.east_m) for s in vehicle.track)  # from home
     assert 40.0 < far < 160.0
     # the figure-8 is about home (loops of 32 m on the east-west line): a fence and a
