@@ -151,8 +151,8 @@ records:
 sim:                         # the simulated vehicle, used when vehicle.link is sim
   ekf_ready_s: 1             # it refuses to arm for this long after start (s)
   takeoff_refuse_s: 0        # refuses takeoff this long after arming (s); ArduCopter: 0
-  velocity_lag_s: 0.35       # the course's fast simulation only (s); the vehicle flies ArduCopter's control
-  max_accel_mps2: 5          # the course's fast simulation only (m/s^2); the vehicle: WPNAV_ACCEL
+  velocity_lag_s: 0.35       # the plain lag model only (s); the vehicle and the course fly ArduCopter's control
+  max_accel_mps2: 5          # position holds (half of it); GUIDED velocity control: WPNAV_ACCEL
   takeoff_speed_mps: 2.5     # its climb rate in a takeoff (m/s)
   home_lat_deg: 46.5191      # home position (deg): EPFL, Lausanne
   home_lon_deg: 6.5668
@@ -160,8 +160,13 @@ sim:                         # the simulated vehicle, used when vehicle.link is 
   carried_north_m: 35        # carried this far north after its first GPS fix (EKF origin) (m)
   carried_east_m: -20        # ... and east: LOCAL_POSITION_NED is about the origin, not home
   # ArduCopter parameters at power-up (others stock), as a SITL defaults file would set
-  # them. Stock here: flyer's own profile (vehicle.params above) sets what the paper needs.
-  params: {}
+  # them: the vehicle's own failsafes as configs/sim.yaml sets them (the reasons are there).
+  params:
+    FS_GCS_ENABLE: 1
+    FENCE_ENABLE: 1
+    FENCE_ALT_MAX: 120
+    FENCE_RADIUS: 300
+    RTL_ALT: 2500
   radio:                     # an emulated SiK radio between flyer and the vehicle
     enabled: false
     baud: 57600              # serial rate at each end

@@ -152,17 +152,26 @@ records:
 sim:                         # the simulated vehicle, used when vehicle.link is sim
   ekf_ready_s: 1             # it refuses to arm for this long after start (s)
   takeoff_refuse_s: 0        # refuses takeoff this long after arming (s); ArduCopter: 0
-  velocity_lag_s: 0.35       # the course's fast simulation only (s); the vehicle flies ArduCopter's control
-  max_accel_mps2: 5          # the course's fast simulation only (m/s^2); the vehicle: WPNAV_ACCEL
+  velocity_lag_s: 0.35       # the plain lag model only (s); the vehicle and the course fly ArduCopter's control
+  max_accel_mps2: 5          # position holds (half of it); GUIDED velocity control: WPNAV_ACCEL
   takeoff_speed_mps: 2.5     # its climb rate in a takeoff (m/s)
   home_lat_deg: 46.5191      # home position (deg): EPFL, Lausanne
   home_lon_deg: 6.5668
   home_alt_m: 400            # home altitude above sea level (m)
   carried_north_m: 35        # carried this far north after its first GPS fix (EKF origin) (m)
   carried_east_m: -20        # ... and east: LOCAL_POSITION_NED is about the origin, not home
+  signing_key_file: null     # the MAVLink 2 signing key it holds (as after SETUP_SIGNING); null: none
+  rc_transmitter: true       # the safety pilot's transmitter is on (RC_CHANNELS); false: "RC not found"
   # ArduCopter parameters at power-up (others stock), as a SITL defaults file would set
-  # them. Stock here: flyer's own profile (vehicle.params above) sets what the paper needs.
-  params: {}
+  # them. flyer's own profile (vehicle.params above) sets what the paper needs; these are
+  # the vehicle's own failsafes set up as a field vehicle's should be, the backstop that
+  # `flyer preflight` checks (stock: FS_GCS_ENABLE 0, FENCE_ENABLE 0, RTL_ALT 1500).
+  params:
+    FS_GCS_ENABLE: 1         # GCS failsafe: RTL when flyer's heartbeat stops for FS_GCS_TIMEOUT (5 s)
+    FENCE_ENABLE: 1          # its own fence (FENCE_TYPE 7: altitude, circle, polygon)
+    FENCE_ALT_MAX: 120       # m: at flyer's ceiling (safety.geofence_ceiling_m)
+    FENCE_RADIUS: 300        # m: at flyer's fence (safety.geofence_radius_m)
+    RTL_ALT: 2500            # cm: returns at 25 m, above flyer's 20 m floor
   radio:                     # an emulated SiK radio between flyer and the vehicle
     enabled: false
     baud: 57600              # serial rate at each end

@@ -435,9 +435,6 @@ class Daemon:
                     now_s=now_s,
                     dt_s=dt_s,
                     phase=phase,
-                    sample=self.paddles.fresh(now_s, max_age_s),
-                    # no paddle source configured: hands level by design, not a loss
-                    paddle_t_s=now_s if no_paddles else self.paddles.t_s,
                     vehicle=s.state(),
                     kill=self.kill,
                     left_guided=self._left_guided,
@@ -445,6 +442,11 @@ class Daemon:
                     # FOLLOW...): outside GUIDED a hold would override them. PX4 needs
                     # the stream before it accepts OFFBOARD.
                     holds_allowed=s.in_guided or px4,
+                    # the paddles last (arguments are evaluated in order): the newest
+                    # sample there is when the controller steps
+                    sample=self.paddles.fresh(now_s, max_age_s),
+                    # no paddle source configured: hands level by design, not a loss
+                    paddle_t_s=now_s if no_paddles else self.paddles.t_s,
                 )
             )
             self._left_guided = False
@@ -737,6 +739,8 @@ class Daemon:
                 # the vehicle's system, another component (gimbal, camera): not its state
                 "other_component_packets": s.counters.other_component if s else 0,
                 "signing": _signing_counts(s.endpoint.mav) if s else None,
+                # why the vehicle ignored flyer, as said once (flyer/vehicle/diagnosis.py)
+                "ignored_because": s.watch.said if s else None,
             },
             "devices": devices_summary(
                 paddles=self.paddle_source, head=self.head_source,
