@@ -501,6 +501,12 @@ class _DatagramSocket:
                 # start-up (asyncio reports it as error_received)
                 ep.stats.send_errors += 1
         if batch:
+            if type(ep)._datagram_from is not MavlinkEndpoint._datagram_from:
+                # a subclass watches each datagram (flyer.sim.signing.VehiclePort learns
+                # its GCS from a packet dropped for its signing): through its hook
+                for data, addr in batch:
+                    ep._datagram_from(data, addr)
+                return
             t_rx_s = time.monotonic()  # one clock read for the batch: all waited till now
             feed = ep._feed
             for data, addr in batch:

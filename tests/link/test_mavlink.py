@@ -149,6 +149,38 @@ async def test_waiting_datagrams_are_read_in_one_wake_up_each_whole():
         await a.close()
 
 
+class _Watching(MavlinkEndpoint):
+    """A subclass hooked on each datagram (as flyer.sim.signing.VehiclePort is)."""
+
+    def __init__(self, *args, **kwargs):
+        super().__init__(*args, **kwargs)
+        self.seen = []
+
+    def _datagram_from(self, data, addr):
+        self.seen.append((data, addr))
+        super()._datagram_from(data, addr)
+
+
+async def test_a_subclass_hook_sees_every_datagram_of_a_batch():
+    got = []
+    a = _Watching(parse_link_url("udpin:127.0.0.1:0"), source_system=255,
+                  source_component=190, on_message=lambda m, t: got.append(m))  # fmt: skip
+    await a.open()
+    codec = mav.MAVLink(None, srcSystem=1, srcComponent=1)
+    frames = [codec.gps_raw_int_encode(k, 3, 1, 2, 3, 4, 5, 6, 7, 8).pack(codec) for k in range(5)]
+    import socket
+
+    try:
+        with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
+            for f in frames:
+                s.sendto(f, ("127.0.0.1", a.local_port))
+            await _until(lambda: len(got) == 5)
+            assert [d for d, _addr in a.seen] == frames  # the hook, then the messages
+            assert {addr[1] for _d, addr in a.seen} == {s.getsockname()[1]}  # the sender
+    finally:
+        await a.close()
+
+
 class _Baseline(MavlinkEndpoint):
     FAST_CODEC = False  # pymavlink's pack and parse, asyncio's datagram transport
 
