@@ -3,7 +3,8 @@
 Connects exactly as `flyer run` would, steers nothing, changes nothing on the vehicle
 (unless --apply-params sets the parameter profile), and prints one line per check,
 PASS / WARN / FAIL with the reason, then a verdict. Exit 0: all pass; 1: warnings;
-2: a failure (or a config error). Progress goes to stderr while it waits.
+2: a failure, a config error, Ctrl-C (INTERRUPTED: nothing verified) or an unexpected
+error (one line, no verdict). Progress goes to stderr while it waits.
 """
 
 from __future__ import annotations
@@ -17,6 +18,16 @@ from pathlib import Path
 from typing import Any
 
 from flyer.commands.common import EXIT_USAGE, load_or_report
+
+INTERRUPTED = "INTERRUPTED: nothing verified (preflight stopped before its verdict)"
+
+
+def _one_line(exc: BaseException) -> str:
+    """The innermost error of a TaskGroup's nesting, as `Type: message` on one line."""
+    while isinstance(exc, BaseExceptionGroup) and exc.exceptions:
+        exc = exc.exceptions[0]
+    text = " ".join(str(exc).split())
+    return f"{type(exc).__name__}: {text}" if text else type(exc).__name__
 
 
 def register(sub: Any) -> None:
@@ -57,9 +68,17 @@ def cmd_preflight(args: argparse.Namespace) -> int:
         print(f"  [{time.monotonic() - start_s:4.1f} s] {text}", file=sys.stderr, flush=True)
 
     say(f"preflight of {args.config}: a few seconds")
-    obs = asyncio.run(observe(cfg, say, wait_s=args.wait_s, devices_s=args.devices_s,
-                              apply_params=args.apply_params))  # fmt: skip
-    checks = run_checks(cfg, obs)
+    try:
+        obs = asyncio.run(observe(cfg, say, wait_s=args.wait_s, devices_s=args.devices_s,
+                                  apply_params=args.apply_params))  # fmt: skip
+        checks = run_checks(cfg, obs)
+    except KeyboardInterrupt:  # Ctrl-C: no verdict is a failure, never READY (exit 0)
+        print(INTERRUPTED)
+        return EXIT_USAGE
+    except Exception as exc:  # a defect of ours: one line, and never a verdict
+        print(f"FAILED: preflight stopped on an unexpected error ({_one_line(exc)}): nothing "
+              "verified; please report it")
+        return EXIT_USAGE
     width = max(len(c.name) for c in checks)
     for c in checks:
         print(f"{c.status:4}  {c.name:<{width}}  {c.reason}")
