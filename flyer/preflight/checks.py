@@ -64,10 +64,22 @@ def _no_link(name: str, obs: Observation) -> Check | None:
 
 
 def _effective(cfg: Config, obs: Observation) -> dict[str, float]:
-    """The values as `flyer run` leaves them: the vehicle's, with the profile set."""
-    values = {n: v for n, v in obs.params.items() if v is not None}
+    """The values as `flyer run` leaves them: the vehicle's, with the profile set. A
+    non-finite value (NaN, inf: a float off the wire) is no reading: left out, as unread."""
+    values = {n: v for n, v in obs.params.items() if v is not None and math.isfinite(v)}
     values.update(cfg.vehicle.params)
     return values
+
+
+def _nonfinite_names(cfg: Config, obs: Observation) -> list[str]:
+    return [n for n, v in obs.params.items()
+            if v is not None and not math.isfinite(v) and n not in cfg.vehicle.params]  # fmt: skip
+
+
+def _nonfinite(cfg: Config, obs: Observation) -> list[str]:
+    """The vehicle's answers that are no number (NaN, inf), the profile's names aside."""
+    return [f"{n} {v}" for n, v in obs.params.items()
+            if v is not None and not math.isfinite(v) and n not in cfg.vehicle.params]  # fmt: skip
 
 
 # ---------------------------------------------------------------------- link
@@ -304,6 +316,7 @@ def check_params(cfg: Config, obs: Observation) -> Check:
     to_set = [f"{n} {obs.params[n]:g} -> {v:g}" for n, v in profile.items()
               if obs.params.get(n) is not None and not math.isclose(obs.params[n] or 0.0, v,
                                                                     rel_tol=1e-6)]  # fmt: skip
+    nonfinite = _nonfinite(cfg, obs)
     if obs.params_applied is not None and not obs.params_problems:
         notes.append(f"profile set and verified now (--apply-params): {len(profile)} values")
     elif to_set:
@@ -315,6 +328,8 @@ def check_params(cfg: Config, obs: Observation) -> Check:
     unread = [n for n in names if obs.params.get(n) is None]
     if unread:
         backstop.append("not answered: " + ", ".join(unread))
+    if nonfinite:
+        backstop.append("answered with no number, read as unread: " + ", ".join(nonfinite))
     status = FAIL if fails else WARN if backstop else PASS
     if fails or backstop:
         reason = "; ".join(fails + backstop)
@@ -327,6 +342,27 @@ def check_params(cfg: Config, obs: Observation) -> Check:
 
 
 # --------------------------------------------------------------- safety pilot
+# RC_Channel's mode switch read (libraries/RC_Channel/RC_Channel.cpp read_mode_switch, as
+# RC_ModeSwitch::readSwitch before it): a PWM at or under 900 or at or over 2200 is "an
+# error condition", no switch position at all
+SWITCH_PWM_MIN, SWITCH_PWM_MAX = 900, 2200
+RC_RECEIVER = mav.MAV_SYS_STATUS_SENSOR_RC_RECEIVER
+
+
+def _receiver(obs: Observation) -> str | None:
+    """Why SYS_STATUS says the safety pilot has no RC, or None. ArduCopter sets the
+    RC_RECEIVER bit present and enabled once a receiver was ever seen, healthy while it is
+    not in radio failsafe (ArduCopter/GCS_Copter.cpp update_vehicle_sensor_status_flags);
+    a vehicle that never sets it present says nothing either way (PX4, older firmware)."""
+    if obs.sensors is None:
+        return None
+    present, _enabled, health = obs.sensors
+    if present & RC_RECEIVER and not health & RC_RECEIVER:
+        return ("the vehicle says its RC receiver is unhealthy (SYS_STATUS RC_RECEIVER: in "
+                "radio failsafe): the safety pilot's transmitter is off or out of range")
+    return None
+
+
 def check_safety_pilot(cfg: Config, obs: Observation) -> Check:
     gone = _no_link("safety pilot", obs)
     if gone is not None:
@@ -338,6 +374,10 @@ def check_safety_pilot(cfg: Config, obs: Observation) -> Check:
     if count == 0:
         return Check("safety pilot", FAIL, "no RC: the safety pilot's transmitter is off or "
                      "not bound (RC_CHANNELS carries no channel); switch it on before anything")
+    unhealthy = _receiver(obs)
+    if unhealthy is not None:
+        return Check("safety pilot", FAIL, f"RC_CHANNELS carry {count} channels, but "
+                     f"{unhealthy}")
     auto = cfg.vehicle.auto_takeoff.enabled
     hb = obs.heartbeat
     assert hb is not None
@@ -347,17 +387,33 @@ def check_safety_pilot(cfg: Config, obs: Observation) -> Check:
                          "vehicle is in OFFBOARD already")
         return Check("safety pilot", PASS, f"transmitter on ({count} channels), mode {hb.mode}")
     values = _effective(cfg, obs)
-    channel = int(values.get("FLTMODE_CH", 5))
-    if not 1 <= channel <= count:
+    bad = [n for n in ("FLTMODE_CH", *(f"FLTMODE{n}" for n in range(1, 7)))
+           if n in _nonfinite_names(cfg, obs)]  # fmt: skip
+    if bad:
+        return Check("safety pilot", WARN, f"transmitter on ({count} channels), but "
+                     f"{', '.join(bad)} answered with no number: the mode switch is unknown")
+    channel = int(values.get("FLTMODE_CH", 5))  # ArduCopter's default: channel 5
+    if not 1 <= channel <= min(count, len(pwm)):
         return Check("safety pilot", WARN, f"transmitter on ({count} channels), but the mode "
                      f"switch channel FLTMODE_CH {channel} is not among them")
-    position = switch_position(pwm[channel - 1])
     modes = {n: int(values[f"FLTMODE{n}"]) for n in range(1, 7) if f"FLTMODE{n}" in values}
+    if len(modes) == 6 and all(m == COPTER_GUIDED for m in modes.values()):
+        return Check("safety pilot", FAIL, f"transmitter on ({count} channels), but every "
+                     "switch position selects GUIDED (FLTMODE1-6): the safety pilot cannot "
+                     "take the vehicle back from flyer; put a manual mode (STABILIZE, "
+                     "ALT_HOLD, LOITER) on at least one position")
+    raw = pwm[channel - 1]
+    if raw <= SWITCH_PWM_MIN or raw >= SWITCH_PWM_MAX:
+        return Check("safety pilot", FAIL, f"transmitter on ({count} channels), but the mode "
+                     f"switch (channel {channel}) reads PWM {raw}: no valid switch reading "
+                     f"(ArduPilot ignores {SWITCH_PWM_MIN} or under, {SWITCH_PWM_MAX} or over); "
+                     "the channel is not the switch, or the receiver is in failsafe")
+    position = switch_position(raw)
     selected = modes.get(position)
     name = copter_mode_name(selected) if selected is not None else "?"
     guided_at = [n for n, m in modes.items() if m == COPTER_GUIDED]
     where = (f"transmitter on ({count} channels), mode switch (channel {channel}, PWM "
-             f"{pwm[channel - 1]}) at position {position}: {name}")
+             f"{raw}) at position {position}: {name}")
     if selected == COPTER_GUIDED and not auto:
         return Check("safety pilot", FAIL, where + ": the safety pilot takes off in a manual "
                      "mode and switches to GUIDED to hand over; put the switch on another "
