@@ -193,6 +193,38 @@ def _param_name(name: str) -> str:
 
 
 ParamName = Annotated[str, AfterValidator(_param_name)]
+
+_KEY_BYTES = 32  # a MAVLink 2 signing secret (flyer/link/signing.py load_signing_key's rule)
+
+
+def _key_file(path: str) -> str:
+    """A signing key file that is there, readable, and a key (32 raw bytes or 64 hex digits):
+    checked at load, so a missing key is a config error, not a failure once flying. Only a
+    regular file is opened (a FIFO or /dev/zero would block or never end); the key is
+    never shown."""
+    def bad(why: str) -> PydanticCustomError:
+        return PydanticCustomError("signing_key", "{path}: {why}", {"path": path, "why": why})
+
+    try:
+        p = Path(path)
+        if not p.is_file():
+            raise bad("not there" if not p.exists() else "not a regular file")
+        with p.open("rb") as f:
+            data = f.read(4 * _KEY_BYTES + 1)
+    except (OSError, ValueError) as exc:
+        if isinstance(exc, PydanticCustomError):
+            raise
+        raise bad(f"cannot read ({getattr(exc, 'strerror', None) or exc})") from None
+    if len(data) == _KEY_BYTES:
+        return path
+    text = data.decode("ascii", errors="replace").strip()
+    if len(text) == 2 * _KEY_BYTES and all(c in "0123456789abcdefABCDEF" for c in text):
+        return path
+    raise bad(f"not a signing key: must be {_KEY_BYTES} raw bytes or {2 * _KEY_BYTES} hex "
+              "digits")
+
+
+KeyFile = Annotated[str, AfterValidator(_key_file)]
 ParamNumber = Annotated[float, Field(ge=-_FLOAT32_MAX, le=_FLOAT32_MAX)]
 
 
@@ -406,7 +438,7 @@ class SafetyConfig(_Model):
     input_hover_s: float = Field(3.0, gt=0, le=60)  # no paddles this long: hover
     blind_hover_s: float = Field(3.0, gt=0, le=60)  # no position or altitude this long: hover
     kill_key: str = Field("k", min_length=1, max_length=1)  # terminal key: hover now
-    signing_key_file: str | None = None  # MAVLink 2 signing secret (32 bytes)
+    signing_key_file: KeyFile | None = None  # MAVLink 2 signing secret (32 bytes)
 
 
 class LatencyConfig(_Model):
@@ -467,7 +499,7 @@ class SimConfig(_Model):
     radio: RadioConfig = Field(default_factory=RadioConfig)
     # MAVLink 2 signing key the vehicle holds at power-up (as after SETUP_SIGNING): then it
     # signs what it sends and drops what is unsigned (flyer/sim/signing.py); null: none.
-    signing_key_file: str | None = None
+    signing_key_file: KeyFile | None = None
     # The safety pilot's RC transmitter is on: RC_CHANNELS carry its sticks and mode switch
     # (flyer/sim/rc.py); false: no RC, and the arming checks say "RC not found".
     rc_transmitter: bool = True
@@ -654,7 +686,8 @@ _ACCEPTS = {
 }
 
 # Raised by this module with the whole sentence, "got" included.
-_OWN_ERRORS = frozenset({"bank_too_steep", "pitch_too_steep", "link_type", "param_name"})
+_OWN_ERRORS = frozenset({"bank_too_steep", "pitch_too_steep", "link_type", "param_name",
+                         "signing_key"})
 
 _BOUNDS = {
     "greater_than": ("gt", "must be greater than"),

@@ -97,7 +97,15 @@ async def observe(
             raise _Done
     except* _Done:
         pass
+    except* LinkError as group:  # the embedded vehicle's own (its sim.signing_key_file)
+        obs.link_error = "; ".join(dict.fromkeys(str(e) for e in _leaves(group)))
     return obs
+
+
+def _leaves(exc: BaseException) -> list[BaseException]:
+    if isinstance(exc, BaseExceptionGroup):
+        return [leaf for e in exc.exceptions for leaf in _leaves(e)]
+    return [exc]
 
 
 async def _vehicle(

@@ -610,3 +610,31 @@ def test_the_pilots_course_is_checked_with_its_own_geometry() -> None:
                   for i in range(4) for a in [path.segments[i].length * k / 400
                                                for k in range(401)])
         assert far == pytest.approx(_figure8_reach_m(cfg), abs=0.05)
+
+
+# ------------------------------------------------------------- signing key files
+@pytest.mark.parametrize(("content", "why"), [
+    (b"short", "not a signing key: must be 32 raw bytes or 64 hex digits"),
+    (b"z" * 64, "not a signing key: must be 32 raw bytes or 64 hex digits"),
+    (None, "not a regular file"),
+])  # fmt: skip
+def test_a_signing_key_file_that_is_no_key_is_one_line(tmp_path: Path, content, why) -> None:
+    key = tmp_path / "flyer.key"
+    if content is None:
+        key.mkdir()
+    else:
+        key.write_bytes(content)
+    cfg = tmp_path / "c.yaml"
+    cfg.write_text(f"sim:\n  signing_key_file: {key}\n")
+    assert problems_of(cfg) == [f"sim.signing_key_file: {key}: {why}"]
+
+
+def test_a_good_signing_key_file_loads(tmp_path: Path) -> None:
+    raw, hexed = tmp_path / "raw.key", tmp_path / "hex.key"
+    raw.write_bytes(bytes(range(32)))
+    hexed.write_text(bytes(range(32)).hex() + "\n")
+    cfg = tmp_path / "c.yaml"
+    cfg.write_text(f"safety:\n  signing_key_file: {raw}\nsim:\n  signing_key_file: {hexed}\n")
+    loaded = load_config(cfg)
+    assert loaded.safety.signing_key_file == str(raw)
+    assert loaded.sim.signing_key_file == str(hexed)

@@ -84,3 +84,29 @@ def test_run_still_lands_and_exits_0_on_ctrl_c(tmp_path):
             proc.kill()
     assert proc.returncode == 0, "".join(seen) + out
     assert "Traceback" not in out
+
+
+def test_a_missing_sim_key_file_is_one_line_at_load_exit_2(tmp_path, capsys):
+    data = yaml.safe_load(Path(SIM_YAML).read_text())
+    data["sim"]["signing_key_file"] = str(tmp_path / "vehicle.key")  # not there
+    cfg = tmp_path / "sim.yaml"
+    cfg.write_text(yaml.safe_dump(data))
+    status = main(["preflight", "--config", str(cfg)])
+    err = capsys.readouterr().err
+    assert status == 2
+    assert f"sim.signing_key_file: {tmp_path / 'vehicle.key'}: not there" in err
+    assert "Traceback" not in err and len(err.strip().splitlines()) == 1
+
+
+async def test_a_key_file_gone_after_load_is_the_link_line_not_a_group(tmp_path):
+    """Deleted between load and start: the embedded vehicle's error is the link's FAIL."""
+    from flyer.config import load_config
+    from flyer.preflight.checks import run_checks
+    from flyer.preflight.observe import observe
+
+    cfg = load_config(Path(SIM_YAML))
+    gone = str(tmp_path / "vehicle.key")
+    cfg = cfg.model_copy(update={"sim": cfg.sim.model_copy(update={"signing_key_file": gone})})
+    obs = await observe(cfg, lambda text: None, wait_s=2, devices_s=0.2)
+    link = {c.name: c for c in run_checks(cfg, obs)}["link"]
+    assert link.status == "FAIL" and gone in link.reason and "cannot read" in link.reason
