@@ -33,9 +33,16 @@ EKF_READY = (mav.EKF_ATTITUDE | mav.EKF_VELOCITY_HORIZ | mav.EKF_POS_HORIZ_REL
              | mav.EKF_POS_HORIZ_ABS)  # fmt: skip
 
 # the vehicle's own failsafes, a backstop to flyer's
-ARDUPILOT_BACKSTOP = ("FS_GCS_ENABLE", "FS_THR_ENABLE", "FS_THR_VALUE", "GUID_TIMEOUT",
-                      "FENCE_ENABLE", "FENCE_ALT_MAX", "FENCE_RADIUS", "RTL_ALT", "FLTMODE_CH",
-                      *(f"FLTMODE{n}" for n in range(1, 7)))  # fmt: skip
+ARDUPILOT_FAILSAFES = ("FS_GCS_ENABLE", "FS_THR_ENABLE", "FS_THR_VALUE", "FS_OPTIONS",
+                       "GUID_TIMEOUT", "FENCE_ENABLE", "FENCE_TYPE", "FENCE_ACTION",
+                       "FENCE_ALT_MAX", "FENCE_RADIUS", "RTL_ALT")  # fmt: skip
+ARDUPILOT_BACKSTOP = (*ARDUPILOT_FAILSAFES, "FLTMODE_CH", *(f"FLTMODE{n}" for n in range(1, 7)))
+# AC_Fence.h: FENCE_TYPE bits; FENCE_ACTION 0 is AC_FENCE_ACTION_REPORT_ONLY
+FENCE_TYPE_ALT_MAX, FENCE_TYPE_CIRCLE = 1, 2
+FENCE_ACTION_REPORT_ONLY = 0
+# ArduCopter/Parameters.cpp FS_OPTIONS bit 2: "Continue if in Guided on RC failsafe"
+# (Copter::FailsafeOption::RC_CONTINUE_IF_GUIDED); there is no GUIDED bit for the GCS failsafe
+FS_OPTION_RC_CONTINUE_IF_GUIDED = 4
 # PX4: data link loss action, RC loss action, offboard loss timeout, geofence action and
 # distances (0: off), return altitude (src/modules/navigator, commander *_params.c)
 PX4_BACKSTOP = ("NAV_DLL_ACT", "NAV_RCL_ACT", "COM_OF_LOSS_T", "GF_ACTION", "GF_MAX_VER_DIST",
@@ -251,6 +258,11 @@ def _backstop_ardupilot(cfg: Config, values: dict[str, float]) -> list[str]:
     if thr is not None and int(thr) == 0:
         out.append("the RC failsafe is off (FS_THR_ENABLE 0): a transmitter that dies does "
                    "nothing; set FS_THR_ENABLE 1 (RTL)")
+    options = have("FS_OPTIONS")
+    if options is not None and int(options) & FS_OPTION_RC_CONTINUE_IF_GUIDED:
+        out.append(f"FS_OPTIONS {options:g} has bit 2 (4, continue if in Guided on RC "
+                   "failsafe): with the safety pilot's transmitter dead the vehicle stays in "
+                   "flyer's hands; clear bit 2")
     guid = have("GUID_TIMEOUT")
     if guid is not None and guid > GUID_TIMEOUT_WARN_S:
         out.append(f"GUID_TIMEOUT {guid:g} s: the vehicle flies a stale setpoint that long")
@@ -262,6 +274,18 @@ def _backstop_ardupilot(cfg: Config, values: dict[str, float]) -> list[str]:
                    "FENCE_ALT_MAX at or beyond flyer's")
     elif fence is not None:
         alt, radius = have("FENCE_ALT_MAX"), have("FENCE_RADIUS")
+        kind, action = have("FENCE_TYPE"), have("FENCE_ACTION")
+        if action is not None and int(action) == FENCE_ACTION_REPORT_ONLY:
+            out.append("the vehicle's fence only reports a breach (FENCE_ACTION 0): no "
+                       "backstop; set FENCE_ACTION 1 (RTL or Land)")
+        if kind is not None and not int(kind) & FENCE_TYPE_ALT_MAX:
+            alt = None  # not enforced: its value says nothing
+            out.append(f"FENCE_TYPE {kind:g} has no altitude fence (bit 0, 1): nothing stops "
+                       "the vehicle above flyer's ceiling; add 1 to FENCE_TYPE")
+        if kind is not None and not int(kind) & FENCE_TYPE_CIRCLE:
+            radius = None
+            out.append(f"FENCE_TYPE {kind:g} has no circle fence (bit 1, 2): FENCE_RADIUS is "
+                       "not enforced; add 2 to FENCE_TYPE")
         if alt is not None and alt < s.geofence_ceiling_m:
             out.append(f"FENCE_ALT_MAX {alt:g} m is under flyer's ceiling "
                        f"(safety.geofence_ceiling_m {s.geofence_ceiling_m:g}): the vehicle's "
@@ -324,7 +348,7 @@ def check_params(cfg: Config, obs: Observation) -> Check:
     values = _effective(cfg, obs)
     px4 = cfg.vehicle.autopilot == "px4"
     backstop = _backstop_px4(cfg, values) if px4 else _backstop_ardupilot(cfg, values)
-    names = PX4_BACKSTOP if px4 else ARDUPILOT_BACKSTOP[:8]
+    names = PX4_BACKSTOP if px4 else ARDUPILOT_FAILSAFES
     unread = [n for n in names if obs.params.get(n) is None]
     if unread:
         backstop.append("not answered: " + ", ".join(unread))

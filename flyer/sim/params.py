@@ -94,6 +94,9 @@ def _defs() -> tuple[ParamDef, ...]:
         # the vehicle's own failsafes, a backstop to flyer's (flyer preflight checks them)
         ParamDef("FS_THR_ENABLE", 1, "int8", copter),  # FS_THR_ENABLED_ALWAYS_RTL
         ParamDef("FS_THR_VALUE", 975, "int16", copter),  # PWM, FS_THR_VALUE_DEFAULT (config.h)
+        # bitmask (Copter::FailsafeOption): the default is 16, GCS_CONTINUE_IF_PILOT_CONTROL;
+        # bit 2 (4) RC_CONTINUE_IF_GUIDED would keep GUIDED on an RC failsafe
+        ParamDef("FS_OPTIONS", 16, "int32", copter),
         ParamDef("FENCE_ENABLE", 0, "int8", fence),
         ParamDef("FENCE_TYPE", 7, "int8", fence),  # ALT_MAX | CIRCLE | POLYGON (Copter)
         ParamDef("FENCE_ACTION", 1, "int8", fence),  # RTL or Land

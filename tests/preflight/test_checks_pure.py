@@ -123,3 +123,21 @@ def test_an_unhealthy_rc_receiver_in_sys_status_fails_despite_channels():
 def test_a_vehicle_that_does_not_report_the_receiver_is_judged_by_the_channels():
     c = _by_name(_obs(sensors=(SENSORS & ~RC, SENSORS & ~RC, SENSORS & ~RC)))["safety pilot"]
     assert c.status == PASS
+
+
+# --------------------------------------------------------- item 5: the fence's teeth
+@pytest.mark.parametrize(("over", "words"), [
+    ({"FENCE_ACTION": 0.0}, "only reports a breach (FENCE_ACTION 0)"),
+    ({"FENCE_TYPE": 4.0}, "no altitude fence"),
+    ({"FENCE_TYPE": 5.0}, "no circle fence"),
+    ({"FS_OPTIONS": 4.0}, "continue if in Guided on RC failsafe"),
+    ({"FS_OPTIONS": 20.0}, "continue if in Guided on RC failsafe"),
+])  # fmt: skip
+def test_a_fence_or_failsafe_without_teeth_is_a_warn(over, words):
+    c = _by_name(_obs(_params(**over)))["parameters"]
+    assert c.status == WARN and words in c.reason, c.reason
+
+
+def test_the_stock_fs_options_16_and_a_full_fence_pass():
+    c = _by_name(_obs(_params(FS_OPTIONS=16.0, FENCE_TYPE=7.0, FENCE_ACTION=1.0)))["parameters"]
+    assert c.status == PASS, c.reason
