@@ -5,8 +5,12 @@ Pure: no I/O. Sixteen channels in PWM microseconds: sticks centred at 1500, the 
 positions. RC_Channel::read_mode_switch (libraries/RC_Channel/RC_Channel.cpp) reads a
 position from the PWM: below 1231 is 1, 1361 2, 1491 3, 1621 4, 1750 5, above 6; the mode
 of position n is the parameter FLTMODEn (ArduCopter/Parameters.cpp, all STABILIZE by
-default). With the transmitter off nothing arrives: RC_CHANNELS carries no channel and the
-arming checks say "RC not found" (libraries/AP_Arming/AP_Arming.cpp `rc_checks`).
+default). With the transmitter off nothing arrives: RC_CHANNELS carries no channel. Only
+a receiver never seen since boot makes the arming checks say "RC not found", and only with
+FS_THR_ENABLE on and the RC arming check on (ArduCopter/AP_Arming_Copter.cpp
+`rc_throttle_failsafe_checks`: `!rc().has_had_rc_receiver()`); SYS_STATUS sets its
+RC_RECEIVER bit present once a receiver was seen, healthy while it is not in radio
+failsafe (ArduCopter/GCS_Copter.cpp update_vehicle_sensor_status_flags).
 """
 
 from __future__ import annotations
@@ -26,10 +30,20 @@ class RcInput:
 
     def __init__(self, params: ParamStore, transmitter_on: bool = True) -> None:
         self.params = params
+        self.ever_seen = False  # rc().has_had_rc_receiver(): a receiver since boot
         self.transmitter_on = transmitter_on
         self.pwm = [CENTRE_PWM] * CHANNELS
         self.pwm[2] = THROTTLE_LOW_PWM  # channel 3: throttle down, on the ground
         self.set_switch(1)
+
+    @property
+    def transmitter_on(self) -> bool:
+        return self._on
+
+    @transmitter_on.setter
+    def transmitter_on(self, on: bool) -> None:
+        self._on = on
+        self.ever_seen = self.ever_seen or on
 
     @property
     def mode_channel(self) -> int:

@@ -119,11 +119,14 @@ class TelemetryMixin:
         healthy = _SENSORS
         if not self.ekf_ready(now_s):
             healthy &= ~mavlink2.MAV_SYS_STATUS_AHRS
-        if not self.rc.transmitter_on:
+        present = _SENSORS
+        if not self.rc.ever_seen:  # GCS_Copter.cpp: present once a receiver was seen
+            present &= ~mavlink2.MAV_SYS_STATUS_SENSOR_RC_RECEIVER
+        if not self.rc.transmitter_on:  # seen or not, no RC now: radio failsafe
             healthy &= ~mavlink2.MAV_SYS_STATUS_SENSOR_RC_RECEIVER
         if self._prearm_failures(now_s):  # the pre-arm checks' verdict (AP_Arming)
             healthy &= ~mavlink2.MAV_SYS_STATUS_PREARM_CHECK
-        enabled = _SENSORS
+        enabled = present
         if not self.armed:
             enabled &= ~mavlink2.MAV_SYS_STATUS_SENSOR_MOTOR_OUTPUTS
         remaining = max(0.0, 100.0 - self._armed_time_s / 36.0)  # about an hour of flight
@@ -131,7 +134,7 @@ class TelemetryMixin:
         current_ca = 1500 if flying else 200 if self.armed else 50
         voltage_mv = int(12600 - 2100 * (1.0 - remaining / 100.0))
         return self._ep.mav.sys_status_encode(
-            _SENSORS, enabled, healthy, 200, voltage_mv, current_ca, int(remaining),
+            present, enabled, healthy, 200, voltage_mv, current_ca, int(remaining),
             0, 0, 0, 0, 0, 0,
         )
 

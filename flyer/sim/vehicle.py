@@ -75,6 +75,8 @@ log = structlog.get_logger("flyer.sim")
 
 FORCE_ARM_MAGIC = 2989.0  # param2 of MAV_CMD_COMPONENT_ARM_DISARM: arm without checks
 FORCE_DISARM_MAGIC = 21196.0  # param2: disarm even in the air
+# ARMING_CHECK bits (libraries/AP_Arming/AP_Arming.h): 1 all checks, bit 6 the RC checks
+ARMING_CHECK_ALL, ARMING_CHECK_RC = 1, 1 << 6
 
 # SET_POSITION_TARGET_*.type_mask groups, tested as ArduCopter does: any bit set = ignore.
 _POS_IGNORE = 0x007
@@ -778,8 +780,11 @@ class SimVehicle(TelemetryMixin):
             reasons.append("Need Position Estimate")
         if self.failsafe.active:
             reasons.append("GCS failsafe on")
-        if not self.rc.transmitter_on and int(self.params["ARMING_CHECK"]) != 0:
-            reasons.append("RC not found")  # AP_Arming::rc_checks: no receiver ever heard
+        checks = int(self.params["ARMING_CHECK"])
+        rc_check = checks == ARMING_CHECK_ALL or bool(checks & ARMING_CHECK_RC)
+        if rc_check and int(self.params["FS_THR_ENABLE"]) != 0 and not self.rc.ever_seen:
+            # AP_Arming_Copter::rc_throttle_failsafe_checks: no receiver since boot
+            reasons.append("RC not found")
         return reasons
 
     def _cmd_run_prearm_checks(self, p: tuple[float, ...], t: float) -> int:
