@@ -163,11 +163,19 @@ def check_commands(cfg: Config, obs: Observation) -> Check:
         return Check("commands answered", FAIL, "cannot check: no link to the vehicle")
     f = obs.facts
     answered = [f"{k}: {a}" for k, a in obs.answers.items()]
-    got_any = (f.commands_answered > 0 or obs.timesync_answered > 0
-               or any(v is not None for v in obs.params.values()))  # fmt: skip
-    if got_any:
+    # a request that needs an answer: a parameter read, a command's ACK (AUTOPILOT_VERSION's
+    # REQUEST_MESSAGE, RUN_PREARM_CHECKS); TIMESYNC alone is answered by some radios and
+    # routers too, and says nothing of commands
+    params = any(v is not None for v in obs.params.values())
+    acked = [k for k, a in obs.answers.items() if k != "TIMESYNC" and k != "parameter reads"
+             and a != "no answer"]  # fmt: skip
+    if params or acked or obs.autopilot_version is not None:
         return Check("commands answered", PASS, "the vehicle answers (" + "; ".join(answered)
                      + ")", details={"answers": dict(obs.answers)})
+    if obs.timesync_answered > 0:
+        return Check("commands answered", WARN, "only TIMESYNC was answered: no parameter "
+                     "read, no command (AUTOPILOT_VERSION) got an answer; "
+                     + ignored_cause(f), details={"answers": dict(obs.answers)})
     return Check("commands answered", FAIL, "nothing flyer asked got an answer: "
                  + ignored_cause(f), details={"answers": dict(obs.answers)})
 

@@ -141,3 +141,30 @@ def test_a_fence_or_failsafe_without_teeth_is_a_warn(over, words):
 def test_the_stock_fs_options_16_and_a_full_fence_pass():
     c = _by_name(_obs(_params(FS_OPTIONS=16.0, FENCE_TYPE=7.0, FENCE_ACTION=1.0)))["parameters"]
     assert c.status == PASS, c.reason
+
+
+# ------------------------------------------------- item 7: what "answered" needs
+def test_timesync_alone_is_a_warn_not_a_pass():
+    obs = _obs(params={n: None for n in param_names(CFG)},
+               answers={"AUTOPILOT_VERSION request": "no answer", "RUN_PREARM_CHECKS":
+                        "no answer", "TIMESYNC": "5 of 5 answered"}, commands_answered=5)
+    c = _by_name(obs)["commands answered"]
+    assert c.status == WARN and "only TIMESYNC" in c.reason
+
+
+@pytest.mark.parametrize("which", ["param", "version"])
+def test_a_parameter_read_or_autopilot_version_is_a_pass(which):
+    params = {n: None for n in param_names(CFG)}
+    answers = {"AUTOPILOT_VERSION request": "no answer", "TIMESYNC": "0 of 5 answered"}
+    if which == "param":
+        params["RTL_ALT"] = 4000.0
+    else:
+        answers["AUTOPILOT_VERSION request"] = "ACCEPTED"
+    c = _by_name(_obs(params=params, answers=answers, timesync=0))["commands answered"]
+    assert c.status == PASS, c.reason
+
+
+def test_nothing_answered_is_a_fail():
+    obs = _obs(params={n: None for n in param_names(CFG)},
+               answers={"AUTOPILOT_VERSION request": "no answer"}, timesync=0)
+    assert _by_name(obs)["commands answered"].status == FAIL
