@@ -90,5 +90,6 @@ async def test_without_turn_authority_the_strict_vehicle_stalls(make_config, aut
     below = sum(s < half for s in speeds) / len(speeds)
     print(f"stock, authority off: {100 * below:.0f} % of steering below {half} m/s, "
           f"p10 {_p10(speeds):.2f}")
-    # (21-24 % in the runs here; 15 % asserted so a loaded machine does not flap it)
-    assert below >= 0.15
+    # the bar: at least 20 % (21-24 % in six runs here, at load averages 0.5-9;
+    # the vehicle's own clock times the flight, not the machine's)
+    assert below >= 0.20
