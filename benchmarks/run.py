@@ -48,7 +48,9 @@ SIZES = {
                   3, 4, 5.0, True),
     "quick": Sizes(3, 5.0, (30, 60, 120, 250, 500), 2, 2.5, True, 3, 400, 60, 3, 5000,
                    2, 3, 4.0, True),
-    "smoke": Sizes(2, 0.6, (30, 250), 2, 0.6, False, 1, 30, 4, 1, 300, 1, 2, 0.6, False),
+    # Smoke waits for steering too: only a steering tick writes a setpoint, and windows
+    # that a busy machine let fall into the climb held none (no drift figure).
+    "smoke": Sizes(2, 0.6, (30, 250), 2, 0.6, True, 1, 30, 4, 1, 300, 1, 2, 0.6, False),
 }
 
 # design §7, beside each figure: (key, limit, "<" or "<=" or ">=" , what)

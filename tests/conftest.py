@@ -13,6 +13,7 @@ from pathlib import Path
 from typing import Any
 
 import pytest
+import structlog
 import yaml
 
 from flyer.config import Config, config_from_data
@@ -31,6 +32,24 @@ FAST_SIM: dict[str, Any] = {
 # Test flights are recorded (records.enabled is the default) under pytest's own temporary
 # folder, which it rotates, never into ./flights; set by the session fixture below.
 FLIGHTS_ROOT: list[Path] = []
+
+
+@pytest.fixture(autouse=True)
+def _logging_as_it_was() -> Any:
+    """structlog's configuration back after each test. `flyer run` and the other commands
+    configure logging for their process (flyer.logs.configure), and tests call them in
+    process: without this, a test's `logging.level: error` stayed for every later test of
+    its xdist worker, and structlog.testing.capture_logs, which swaps the processors but
+    not the level filter, captured no info or warning line there ("device lost", "vehicle
+    limits"): such tests failed in the full suite, depending on which worker ran what
+    before them, and passed alone."""
+    saved = structlog.get_config()
+    processors = list(saved["processors"])
+    yield
+    # the processors list object is kept, as capture_logs keeps it (bound loggers hold it)
+    current = structlog.get_config()["processors"]
+    current[:] = processors
+    structlog.configure(**{**saved, "processors": current})
 
 
 @pytest.fixture(autouse=True, scope="session")

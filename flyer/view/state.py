@@ -10,7 +10,9 @@ north/east/up):
 
     {"type": "frame", "seq", "t_unix_s", "t_s" (since the daemon started),
      "phase", "mode", "armed",
-     "pos": {"n", "e", "up"}, "vel": {"n", "e", "up"}, "att": {"roll", "pitch", "yaw"},
+     "pos": {"n", "e", "up"}, "pos_t_unix_s" (when the telemetry it came from arrived,
+     on the same clock as t_unix_s: the tlog's stamp of that packet),
+     "vel": {"n", "e", "up"}, "att": {"roll", "pitch", "yaw"},
      "speed_mps", "telemetry_age_s",
      "camera": {"heading", "pitch"}   absolute aim: velocity vector plus the head (deg),
      "hands": {"left", "right"} | null, "platform": {"roll", "pitch"}, "fan",
@@ -143,7 +145,7 @@ def live_frame(
         "course": course,
     }
     if s is None:
-        frame.update(mode="?", armed=False, pos=None)
+        frame.update(mode="?", armed=False, pos=None, pos_t_unix_s=None)
         return frame
     up = -s.down_m
     vup = -s.vd_mps
@@ -162,6 +164,8 @@ def live_frame(
     frame.update(
         mode=s.mode_name, armed=bool(s.armed),
         pos={"n": num(s.north_m), "e": num(s.east_m), "up": num(up)},
+        # the position's own stamp: the push's time is later by the packet's age
+        pos_t_unix_s=num(t_unix_s + (s.position_t_s - now_s), 6),
         vel={"n": num(s.vn_mps), "e": num(s.ve_mps), "up": num(vup)},
         att={"roll": deg(s.roll_rad), "pitch": deg(s.pitch_rad), "yaw": deg(s.yaw_rad)},
         alt_m=num(alt, 2),

@@ -30,7 +30,8 @@ class Timeline:
         self._next_t = math.nan
         self._last_t = -math.inf
         self._s: dict[str, Any] = {
-            "phase": "?", "mode": "?", "armed": False, "pos": None, "vel": None, "att": None,
+            "phase": "?", "mode": "?", "armed": False, "pos": None, "pos_t_unix_s": None,
+            "vel": None, "att": None,
             "alt_m": None, "speed_mps": None, "hands": None, "platform": None, "fan": None,
             "command": None, "link": {"rtt_ms": None, "loss_pct": None, "cmd_age_ms": None},
         }
@@ -89,6 +90,7 @@ class Timeline:
                     self._next_t = t_unix_s
                 self._tick(t_unix_s)
                 s["pos"] = {"n": num(msg.x), "e": num(msg.y), "up": num(-msg.z)}
+                s["pos_t_unix_s"] = round(t_unix_s, 6)
                 s["vel"] = {"n": num(msg.vx), "e": num(msg.vy), "up": num(-msg.vz)}
                 s["speed_mps"] = num(math.hypot(msg.vx, msg.vy), 2)
                 if s["alt_m"] is None:

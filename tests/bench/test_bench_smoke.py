@@ -9,8 +9,6 @@ import subprocess
 import sys
 from pathlib import Path
 
-import pytest
-
 ROOT = Path(__file__).resolve().parents[2]
 
 FIGURES = [
@@ -35,8 +33,6 @@ def _number(x) -> bool:
     return isinstance(x, int | float) and not isinstance(x, bool) and math.isfinite(x)
 
 
-@pytest.mark.xfail(strict=False, reason="a tick figure missing (runs 0) once in a loaded "
-                   "fresh clone, passes alone (stop 9)")
 def test_bench_smoke_writes_every_figure(tmp_path):
     out = tmp_path / "bench.json"
     proc = subprocess.run(

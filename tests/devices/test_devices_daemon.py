@@ -104,8 +104,6 @@ async def test_sim_devices_fly_through_every_device_path(fly, make_config):
         assert rec.pitch_rad == pytest.approx(out.pitch_rad, abs=1e-6)
 
 
-@pytest.mark.xfail(strict=False, reason="fails in the full suite on the strict simulated "
-                   "vehicle, passes alone: not yet understood (stop 9)")
 async def test_paddles_unplugged_mid_flight_fly_level_then_turn_again(fly, make_config, plug_pty):
     pty = plug_pty("birdly").plug()
     cfg = make_config(

@@ -21,13 +21,12 @@ daemon, lost input (it says so, and the test checks that it said it on those tic
 """
 
 import asyncio
-import bisect
 import contextlib
 import itertools
 import math
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, replace
 from typing import Any
 
 import pytest
@@ -36,24 +35,20 @@ from pymavlink.dialects.v20 import ardupilotmega as mav
 from flyer.daemon import Daemon, Phase
 from flyer.latest import Latest
 from flyer.messages import PaddleSample, VelocityCommand
-from flyer.safety.failsafe import Action, FailsafeInputs, Failsafes
+from flyer.safety.failsafe import Action
 from flyer.sim.vehicle import CopterMode
 
-TELEMETRY = ("ATTITUDE", "LOCAL_POSITION_NED", "GLOBAL_POSITION_INT")  # what resets the age
+Observed = Any  # tests/safety/conftest.py's Observed, from the `observe` fixture
+SUMMARY_ROUNDING_S = 0.0015  # the summary's times are rounded to 1 ms (as in conftest.py)
 FLIGHT_S = 15.0
 NAN_S = 2.0  # paddle samples with a NaN angle
 STEER_TIMEOUT_S = 120.0  # only a guard against a flight that never starts
-SUMMARY_ROUNDING_S = 0.0015  # the summary's times are rounded to 1 ms
 
 
 @dataclass
-class Observed:
-    """What the daemon saw and did, each on its own clock (time.monotonic)."""
+class Marks:
+    """When the test did what, on the daemon's clock (time.monotonic)."""
 
-    ticks: list[tuple[FailsafeInputs, Action]] = field(default_factory=list)
-    sent: list[VelocityCommand] = field(default_factory=list)
-    arrivals: list[float] = field(default_factory=list)  # TELEMETRY packets received
-    heartbeats: list[tuple[float, int]] = field(default_factory=list)  # (t_rx_s, mode)
     t_steer: float = math.nan
     t_fault: float = math.nan
     t_heal: float = math.nan
@@ -69,47 +64,15 @@ def _check_blind(cfg: Any, seen: Observed, kinds: set[str], figures: str) -> Non
     assert all(a == Action.HOVER for _, a in late), figures
 
 
-class _ObservedFailsafes:
-    """The daemon's Failsafes, with every tick's inputs and decision kept."""
-
-    def __init__(self, real: Failsafes, seen: Observed) -> None:
-        self.real, self.seen = real, seen
-
-    def __getattr__(self, name: str) -> Any:
-        return getattr(self.real, name)
-
-    def update(self, x: FailsafeInputs) -> Action:
-        action = self.real.update(x)
-        self.seen.ticks.append((x, action))
-        return action
-
-
 async def _fly_through_radio(
-    cfg: Any, fault: Callable[[Daemon, Observed], Any] | None = None
-) -> tuple[Daemon, dict[str, Any], Observed]:
-    """Fly FLIGHT_S seconds after steering starts, with `fault(daemon, seen)` injected
-    half way; returns the daemon, its summary and what it observed."""
+    cfg: Any, observe: Callable[[Daemon], Observed],
+    fault: Callable[[Daemon, Marks], Any] | None = None,
+) -> tuple[Daemon, dict[str, Any], Observed, Marks]:
+    """Fly FLIGHT_S seconds after steering starts, with `fault(daemon, marks)` injected
+    half way; returns the daemon, its summary, what it observed and when."""
     daemon = Daemon(cfg)
-    seen = Observed()
-    observed = _ObservedFailsafes(daemon.failsafes, seen)
-    # the tick's pure controller holds the failsafes; the daemon reports from the same
-    daemon.failsafes = observed  # type: ignore[assignment]
-    on_packet, send = daemon._on_packet, daemon._send
-
-    def tap(msg: Any, t_rx_s: float) -> None:  # the daemon's own hook, observed
-        if msg.get_srcSystem() == cfg.vehicle.target_system:
-            if msg.get_type() in TELEMETRY:
-                seen.arrivals.append(t_rx_s)
-            elif msg.get_type() == "HEARTBEAT" and msg.get_srcComponent() == 1:
-                seen.heartbeats.append((t_rx_s, msg.custom_mode))
-        on_packet(msg, t_rx_s)
-
-    def sent(cmd: VelocityCommand, sample: PaddleSample | None = None) -> None:
-        send(cmd, sample)
-        seen.sent.append(cmd)
-
-    daemon._on_packet = tap  # type: ignore[method-assign]
-    daemon._send = sent  # type: ignore[method-assign]
+    seen = observe(daemon)  # tests/safety/conftest.py, before run() starts
+    marks = Marks()
     stop = asyncio.Event()
     task = asyncio.create_task(daemon.run(stop))
     try:
@@ -118,12 +81,12 @@ async def _fly_through_radio(
             assert not task.done(), task.result()
             assert time.monotonic() < t_end, f"never steered: phase {daemon.phase}"
             await asyncio.sleep(0.05)
-        seen.t_steer = time.monotonic()
+        marks.t_steer = time.monotonic()
         await asyncio.sleep(FLIGHT_S / 2)
-        seen.t_fault = time.monotonic()
+        marks.t_fault = time.monotonic()
         if fault is not None:
             assert daemon.phase == Phase.STEER, daemon.phase
-            fault(daemon, seen)
+            fault(daemon, marks)
         await asyncio.sleep(FLIGHT_S / 2)
         assert not task.done(), "the daemon ended on its own"
         stop.set()
@@ -134,7 +97,7 @@ async def _fly_through_radio(
             task.cancel()
             with contextlib.suppress(asyncio.CancelledError, Exception):
                 await task
-    return daemon, summary, seen
+    return daemon, summary, seen, marks
 
 
 CASES = [(0, 0.0), (25, 0.0), (50, 0.0), (25, 2.5)]  # (radio loss %, telemetry blackout s)
@@ -156,62 +119,10 @@ def _radio_config(make_config: Callable[..., Any], loss_pct: float, seed: int) -
     })
 
 
-def _blackout(seconds: float) -> Callable[[Daemon, Observed], Any] | None:
+def _blackout(seconds: float) -> Callable[[Daemon, Marks], Any] | None:
     if not seconds:
         return None
     return lambda d, _: d.sim.pause_telemetry(seconds)  # the vehicle sends nothing at all
-
-
-# ------------------------------------------------------------------ episodes, as observed
-
-
-def _episodes(daemon: Daemon, summary: dict[str, Any], kind: str) -> list[tuple[float, float]]:
-    """(start, end) of the summary's episodes of `kind`, back on the monotonic clock."""
-    t0 = daemon.started_s
-    return [(t0 + f["started_s"], t0 + f["started_s"] + f["duration_s"])
-            for f in summary["failsafes"] if f["kind"] == kind]  # fmt: skip
-
-
-def _runs(seen: Observed, active: Callable[[FailsafeInputs], bool]) -> list[tuple[float, float]]:
-    """(first tick where `active`, first tick after where not) for each run of ticks;
-    a run still open at the end ends at nan."""
-    runs, start = [], math.nan
-    for x, _ in seen.ticks:
-        if active(x) and math.isnan(start):
-            start = x.now_s
-        elif not active(x) and not math.isnan(start):
-            runs.append((start, x.now_s))
-            start = math.nan
-    if not math.isnan(start):
-        runs.append((start, math.nan))
-    return runs
-
-
-def _same_episodes(reported: list[tuple[float, float]], due: list[tuple[float, float]]) -> bool:
-    if len(reported) != len(due):
-        return False
-    return all(
-        abs(rs - ds) < SUMMARY_ROUNDING_S and (math.isnan(de) or abs(re - de) < SUMMARY_ROUNDING_S)
-        for (rs, re), (ds, de) in zip(reported, due, strict=True)
-    )
-
-
-def _check_input_failsafes(cfg: Any, daemon: Daemon, summary: dict[str, Any],
-                           seen: Observed) -> None:  # fmt: skip
-    """input_lost and input_hover only on the ticks whose newest paddle sample was older
-    than their limits (a scripted pilot the machine did not schedule in time), and on
-    every such tick: the daemon's own ages, not a wall-clock guess."""
-    max_age_s, hover_s = cfg.inputs.paddles.max_age_s, cfg.safety.input_hover_s
-
-    def hover(x: FailsafeInputs) -> bool:
-        return x.steering and x.now_s - x.paddle_t_s > hover_s
-
-    def lost(x: FailsafeInputs) -> bool:
-        return x.steering and x.now_s - x.paddle_t_s > max_age_s and not hover(x)
-
-    for kind, due in (("input_hover", hover), ("input_lost", lost)):
-        reported = _episodes(daemon, summary, kind)
-        assert _same_episodes(reported, _runs(seen, due)), (kind, reported, _runs(seen, due))
 
 
 def _late_ticks(cfg: Any, seen: Observed) -> int:
@@ -222,22 +133,23 @@ def _late_ticks(cfg: Any, seen: Observed) -> int:
 @pytest.mark.parametrize(("loss_pct", "blackout_s"), CASES, ids=[f"loss{loss}-blackout{b}"
                                                                   for loss, b in CASES])
 async def test_radio_loss_0_25_50_pct_is_measured_flown_through_and_failsafed_only_when_due(
-    make_config, loss_pct: float, blackout_s: float,
+    make_config, observe, loss_pct: float, blackout_s: float,
 ):
     """Each case its own flight, in its own event loop; checked on its own figures."""
     cfg = _radio_config(make_config, loss_pct, 5 + CASES.index((loss_pct, blackout_s)))
-    _check(cfg, loss_pct, blackout_s, *await _fly_through_radio(cfg, _blackout(blackout_s)))
+    flown = await _fly_through_radio(cfg, observe, _blackout(blackout_s))
+    _check(cfg, loss_pct, blackout_s, *flown)
 
 
-async def test_safety_pilot_takeover_through_a_lossy_radio(make_config):
+async def test_safety_pilot_takeover_through_a_lossy_radio(make_config, observe):
     cfg = _radio_config(make_config, TAKEOVER_LOSS_PCT, 11)
     fault = lambda d, _: d.sim.set_mode_by_pilot(CopterMode.LOITER)  # noqa: E731
-    _check_takeover(cfg, *await _fly_through_radio(cfg, fault))
+    _check_takeover(cfg, *await _fly_through_radio(cfg, observe, fault))
 
 
-async def test_nan_paddles_through_the_radio_fly_hands_level(make_config):
+async def test_nan_paddles_through_the_radio_fly_hands_level(make_config, observe):
     cfg = _radio_config(make_config, 0, 12)
-    _check_nan_paddles(cfg, *await _fly_through_radio(cfg, _poison_paddles))
+    _check_nan_paddles(cfg, *await _fly_through_radio(cfg, observe, _poison_paddles))
 
 
 class _NanPaddles:
@@ -255,7 +167,7 @@ class _NanPaddles:
         return None if sample is None else replace(sample, left_deg=math.nan)
 
 
-def _poison_paddles(daemon: Daemon, seen: Observed) -> None:
+def _poison_paddles(daemon: Daemon, marks: Marks) -> None:
     real = daemon.paddles
     daemon.paddles = _NanPaddles(real)  # type: ignore[assignment]
     daemon.rejected_before = daemon.hands.rejected_samples  # type: ignore[attr-defined]
@@ -263,7 +175,7 @@ def _poison_paddles(daemon: Daemon, seen: Observed) -> None:
     def heal() -> None:
         daemon.rejected_during = daemon.hands.rejected_samples  # type: ignore[attr-defined]
         daemon.paddles = real
-        seen.t_heal = time.monotonic()
+        marks.t_heal = time.monotonic()
 
     asyncio.get_running_loop().call_later(NAN_S, heal)
 
@@ -274,17 +186,17 @@ def _level(cmd: VelocityCommand) -> bool:
             and abs(math.hypot(cmd.vx_mps, cmd.vz_up_mps) - 12.0) < 1e-3)  # fmt: skip
 
 
-def _check_nan_paddles(cfg: Any, daemon: Daemon, summary: dict[str, Any],
-                       seen: Observed) -> None:  # fmt: skip
+def _check_nan_paddles(cfg: Any, daemon: Daemon, summary: dict[str, Any], seen: Observed,
+                       marks: Marks) -> None:  # fmt: skip
     """NaN in the paddle samples for NAN_S: every setpoint stays finite, the drone flies
     hands level (straight on at v) and each poisoned sample the tick took is counted as
     rejected; no failsafe (they arrive on time); the person steers again once healed."""
-    vehicle, t_nan, t_heal = daemon.sim, seen.t_fault, seen.t_heal
+    vehicle, t_nan, t_heal = daemon.sim, marks.t_fault, marks.t_heal
     rejected = daemon.rejected_during - daemon.rejected_before  # type: ignore[attr-defined]
     max_age_s = cfg.inputs.paddles.max_age_s
     poisoned = [x for x, action in seen.ticks if t_nan < x.now_s < t_heal
                 and action == Action.FLY and x.now_s - x.paddle_t_s <= max_age_s]
-    during = [c for c in seen.sent if t_nan + 0.4 < c.t_s < t_heal]
+    during = [c for c, _ in seen.sent if t_nan + 0.4 < c.t_s < t_heal]
     figures = (f"NaN paddles for {NAN_S} s: {len(poisoned)} ticks took a poisoned sample, "
                f"{rejected} samples rejected by the hands mapping, {len(during)} setpoints "
                f"sent in the window, failsafes {summary['failsafes']}")  # fmt: skip
@@ -299,21 +211,21 @@ def _check_nan_paddles(cfg: Any, daemon: Daemon, summary: dict[str, Any],
     kinds = {f["kind"] for f in summary["failsafes"]}
     assert kinds <= {"input_lost", "input_hover", "telemetry_lost", "blind"}, figures
     _check_blind(cfg, seen, kinds, figures)
-    _check_input_failsafes(cfg, daemon, summary, seen)
+    seen.check_input_failsafes(summary)
     assert _late_ticks(cfg, seen) == 0 or "input_lost" in kinds, figures
-    _check_telemetry_failsafe(cfg, daemon, summary, seen, figures)
+    seen.check_telemetry_failsafe(summary)
     after = [r for r in vehicle.setpoints if r.t_rx_s > t_heal + 0.5]
     assert after and any(abs(r.yaw_rate_rps) > 0.05 for r in after), figures
-    assert any(abs(c.yaw_rate_rps) > 0.05 for c in seen.sent if c.t_s > t_heal), figures
+    assert any(abs(c.yaw_rate_rps) > 0.05 for c, _ in seen.sent if c.t_s > t_heal), figures
 
 
-def _check_takeover(cfg: Any, daemon: Daemon, summary: dict[str, Any],
-                    seen: Observed) -> None:  # fmt: skip
+def _check_takeover(cfg: Any, daemon: Daemon, summary: dict[str, Any], seen: Observed,
+                    marks: Marks) -> None:  # fmt: skip
     """The safety pilot flips to LOITER mid-flight, heartbeats crossing a 25 % lossy radio:
     flyer sees it on the first heartbeat that gets through, stops steering and sending on
     that tick, lists `left_guided`, and never asks for GUIDED back."""
-    vehicle, t_switch = daemon.sim, seen.t_fault
-    left = _episodes(daemon, summary, "left_guided")
+    vehicle, t_switch = daemon.sim, marks.t_fault
+    left = seen.episodes(summary, "left_guided")
     figures = f"takeover at {TAKEOVER_LOSS_PCT} % loss: failsafes {summary['failsafes']}"
     assert len(left) == 1, figures
     # the first heartbeat with the pilot's mode that reached flyer, on its receive clock
@@ -328,10 +240,10 @@ def _check_takeover(cfg: Any, daemon: Daemon, summary: dict[str, Any],
     kinds = {f["kind"] for f in summary["failsafes"]}
     assert kinds <= {"left_guided", "telemetry_lost", "input_lost", "input_hover", "blind"}, figures
     _check_blind(cfg, seen, kinds, figures)
-    _check_input_failsafes(cfg, daemon, summary, seen)
+    seen.check_input_failsafes(summary)
     # from then on flyer sends nothing (ArduPilot obeys setpoints in GUIDED's sub-modes
     # too: a hold would override them), and the vehicle ignored what was in flight
-    after = [c for c in seen.sent if c.t_s > start + SUMMARY_ROUNDING_S]
+    after = [c for c, _ in seen.sent if c.t_s > start + SUMMARY_ROUNDING_S]
     assert after == [], figures
     received = [r for r in vehicle.setpoints if r.t_rx_s > t_switch]
     assert all(r.outcome == "not_guided" for r in received), figures
@@ -340,23 +252,8 @@ def _check_takeover(cfg: Any, daemon: Daemon, summary: dict[str, Any],
     assert set_mode == [] and vehicle.custom_mode == CopterMode.LOITER, figures
 
 
-def _check_telemetry_failsafe(cfg: Any, daemon: Daemon, summary: dict[str, Any],
-                              seen: Observed, figures: str) -> None:  # fmt: skip
-    """telemetry_lost when, and only when, the newest telemetry a tick had was older than
-    the timeout; and what each tick had is the last telemetry packet that had arrived."""
-    timeout_s = cfg.vehicle.telemetry_timeout_s
-    for x, _ in seen.ticks:
-        i = bisect.bisect_right(seen.arrivals, x.now_s)
-        newest = seen.arrivals[i - 1] if i else -math.inf
-        assert x.telemetry_t_s == newest, (x, newest, figures)
-    due = _runs(seen, lambda x: math.isfinite(x.telemetry_t_s)
-                and x.now_s - x.telemetry_t_s > timeout_s)  # fmt: skip
-    reported = _episodes(daemon, summary, "telemetry_lost")
-    assert _same_episodes(reported, due), (reported, due, figures)
-
-
 def _check(cfg: Any, loss_pct: float, blackout_s: float, daemon: Daemon,
-           summary: dict[str, Any], seen: Observed) -> None:  # fmt: skip
+           summary: dict[str, Any], seen: Observed, marks: Marks) -> None:  # fmt: skip
     vehicle, radio = daemon.sim, summary["radio_emulator"]
     timeout_s = cfg.vehicle.telemetry_timeout_s
     arrivals = seen.arrivals
@@ -365,7 +262,7 @@ def _check(cfg: Any, loss_pct: float, blackout_s: float, daemon: Daemon,
     up, down = radio["ground_to_air"], radio["air_to_ground"]
     up_lost = 100.0 * up["air_packets_lost"] / max(1, up["air_packets"])
     down_lost = 100.0 * down["air_packets_lost"] / max(1, down["air_packets"])
-    steer = [r for r in vehicle.setpoints if r.t_rx_s > seen.t_steer + 1.0]
+    steer = [r for r in vehicle.setpoints if r.t_rx_s > marks.t_steer + 1.0]
     obeyed = [r for r in steer if r.obeyed]
     sent = summary["commands_sent"]
     figures = (
@@ -395,11 +292,11 @@ def _check(cfg: Any, loss_pct: float, blackout_s: float, daemon: Daemon,
     # flyer's own measure (the vehicle's MAVLink sequence gaps) follows the draw it got
     assert abs(summary["loss_pct"] - down_lost) < 7.0, figures
     # telemetry_lost on exactly the ticks that were due, from the packets that arrived
-    _check_telemetry_failsafe(cfg, daemon, summary, seen, figures)
+    seen.check_telemetry_failsafe(summary)
     if blackout_s:  # the vehicle's silence is a gap past the timeout: an episode in it
-        (a, b), = [(a, b) for a, b in itertools.pairwise(arrivals) if a <= seen.t_fault + 0.5
-                   and b > seen.t_fault and b - a > timeout_s]  # fmt: skip
-        (start, end), = [(s, e) for s, e in _episodes(daemon, summary, "telemetry_lost")
+        (a, b), = [(a, b) for a, b in itertools.pairwise(arrivals) if a <= marks.t_fault + 0.5
+                   and b > marks.t_fault and b - a > timeout_s]  # fmt: skip
+        (start, end), = [(s, e) for s, e in seen.episodes(summary, "telemetry_lost")
                          if a < s < b]  # fmt: skip
         print(f"blackout {blackout_s} s: a telemetry gap of {b - a:.3f} s at flyer, "
               f"telemetry_lost {start - a:.3f} s after the last telemetry, "
@@ -409,14 +306,14 @@ def _check(cfg: Any, loss_pct: float, blackout_s: float, daemon: Daemon,
     # the fence, nobody touched the mode switch
     assert set(kinds) <= {"telemetry_lost", "input_lost", "input_hover", "blind"}, figures
     _check_blind(cfg, seen, set(kinds), figures)
-    _check_input_failsafes(cfg, daemon, summary, seen)
+    seen.check_input_failsafes(summary)
     # the setpoints it sent crossed the radio in (100 - loss) % (a few still in flight
     # at the end), and a vehicle in GUIDED took them
     tol = 0.05 + 4.0 * math.sqrt(p * (1 - p) / up["air_packets"])
     assert (1.0 - p - tol) * sent - 30 < len(vehicle.setpoints) <= sent, figures
     assert len(obeyed) >= 0.95 * len(steer) > 0, figures
     # ... and it flew the person's figure-8: at speed, turning both ways
-    track = [s for s in vehicle.track if s.t_s > seen.t_steer + 3.0]
+    track = [s for s in vehicle.track if s.t_s > marks.t_steer + 3.0]
     speeds = [math.hypot(s.vn_mps, s.ve_mps) for s in track]
     assert sorted(speeds)[len(speeds) // 2] > 8.0, figures
     turns = [r.yaw_rate_rps for r in obeyed]

@@ -1,11 +1,9 @@
-
 """The parameter profile and the vehicle's limits against the simulated vehicle over
 loopback: what the vehicle holds, what it received, what the person would get."""
 
 import asyncio
 import math
 
-import pytest
 import structlog
 from pymavlink.dialects.v20 import ardupilotmega as mav
 
@@ -128,8 +126,6 @@ async def test_an_unknown_name_is_one_line_and_no_arming(fly, make_config):
     assert summary["vehicle_params"]["restored"] == {}
 
 
-@pytest.mark.xfail(strict=False, reason="fails in the full suite after the telemetry "
-                   "re-ask, passes alone: not yet understood (stop 9)")
 async def test_limits_read_again_after_a_reboot(fly, make_config):
     cfg = make_config()
     with structlog.testing.capture_logs() as logs:

@@ -1,4 +1,3 @@
-
 """The pages in a real headless browser, against a real simulated flight.
 
 One test on purpose: one browser and one flight for all of it (the suite's time), and
@@ -10,16 +9,19 @@ import itertools
 import math
 import time
 
-import pytest
 from view_helpers import ThreadFlight, ThreadServer
 
 from flyer.daemon import Phase
 from flyer.records.replay import flight_timeline
 from flyer.records.tlog import LINK_SENT, read_tlog
+from flyer.vehicle.session import LATLON_TO_M
 from flyer.view.live import attach_live_view
 from flyer.view.replay import make_replay_server
 
 SAMPLES = 50  # page reads, 0.1 s apart, while the drone flies
+# A tlog stamp is in 4 us steps (the link number sits in its two low bits,
+# flyer.records.tlog.encode_record); the frame's stamps are rounded to 1 us.
+STAMP_S = 5e-6
 READ_ONLY_PROBE = (
     "() => new Promise((done) => { const ws = new WebSocket(`ws://${location.host}/ws`);"
     " ws.onopen = () => { ws.send(JSON.stringify({type: 'command', vx: 5, kill: true}));"
@@ -34,16 +36,23 @@ def _watch(page, errors):
     page.on("requestfailed", lambda r: errors.append(f"request failed: {r.url}"))
 
 
-def _tlog_positions(folder, system=1):
-    out = []
-    for t, msg in read_tlog(folder / "flight.tlog", {"LOCAL_POSITION_NED"}):
+def _tlog_vehicle(folder, system=1):
+    """The vehicle's positions in the tlog: {type: [(t_unix_s, message), ...]}."""
+    out = {"GLOBAL_POSITION_INT": [], "LOCAL_POSITION_NED": [], "HOME_POSITION": []}
+    for t, msg in read_tlog(folder / "flight.tlog", set(out)):
         if getattr(msg, "_link", 0) != LINK_SENT and msg.get_srcSystem() == system:
-            out.append((t, msg.x, msg.y, -msg.z))
+            out[msg.get_type()].append((t, msg))
     return out
 
 
-@pytest.mark.xfail(strict=False, reason="0.595 m against the 0.5 m bound once on a "
-                   "loaded fresh clone (stop 9)")
+def _about_home(msg, home):
+    """GLOBAL_POSITION_INT as north/east/up metres about HOME_POSITION, as ArduPilot's
+    Location::get_distance_NE does (LATLON_TO_M, longitude scaled by cos(latitude))."""
+    scale = math.cos(math.radians(home.latitude * 1e-7))
+    return ((msg.lat - home.latitude) * LATLON_TO_M,
+            (msg.lon - home.longitude) * LATLON_TO_M * scale, msg.relative_alt / 1000.0)
+
+
 def test_pages_load_connect_and_the_drone_moves_as_the_vehicle_flies(browser, make_config):
     # The tlog's LOCAL_POSITION_NED is about the EKF origin; until the page's reference is
     # read about the same point (issue 10), the vehicle is armed where it got its first fix.
@@ -94,19 +103,42 @@ def test_pages_load_connect_and_the_drone_moves_as_the_vehicle_flies(browser, ma
     view = d.view.stats()
     assert view["incoming_ignored"] >= 2 and view["frame_errors"] == 0
 
-    # Each position the page drew is the newest LOCAL_POSITION_NED the tlog holds at
-    # that frame's time (the frame carries the recorder's clock), within 0.5 m.
-    tlog = _tlog_positions(flight.folder)
-    times = [p[0] for p in tlog]
+    # Each position the page drew is the one the vehicle reported in the packet the
+    # frame names (its pos_t_unix_s is that packet's arrival, on the recorder's clock, so
+    # the tlog's stamp of it): GLOBAL_POSITION_INT about the vehicle's HOME_POSITION,
+    # within 0.5 m. Matched by stamp, not by the frame's time: how late a busy machine
+    # pushed the frame, or which message the vehicle sent first, does not enter.
+    tlog = _tlog_vehicle(flight.folder)
+    gpos = tlog["GLOBAL_POSITION_INT"]
+    times = [t for t, _ in gpos]
     seqs = {s["seq"] for s in samples}
     assert len(seqs) > SAMPLES / 2, "the page did not get new frames while sampled"
-    errs = []
+    errs, ages = [], []
     for s in samples:
-        i = bisect.bisect_right(times, s["t_unix_s"] + 1e-6) - 1  # the tlog keeps microseconds
-        assert i >= 0
-        _, n, e, up = tlog[i]
-        errs.append(math.dist((s["n"], s["e"], s["up"]), (n, e, up)))
+        stamp = s["pos_t_unix_s"]
+        i = bisect.bisect_right(times, stamp + STAMP_S) - 1
+        assert i >= 0 and abs(times[i] - stamp) <= STAMP_S, (stamp, times[max(i, 0)])
+        homes = [m for t, m in tlog["HOME_POSITION"] if t <= stamp]
+        assert homes, "no HOME_POSITION before the position the page drew"
+        errs.append(math.dist((s["n"], s["e"], s["up"]), _about_home(gpos[i][1], homes[-1])))
+        ages.append(s["t_unix_s"] - stamp)
+    print(f"page vs the tlog's GLOBAL_POSITION_INT at its stamp: max {max(errs):.3f} m; "
+          f"the frame's time after that stamp: max {max(ages) * 1e3:.1f} ms")
     assert max(errs) < 0.5, f"page vs tlog: max {max(errs):.3f} m"
+    # ... and the newest one at the frame's time (the frame never shows an older one)
+    assert all(0 <= a for a in ages) and all(
+        bisect.bisect_right(times, s["t_unix_s"] + STAMP_S) - 1
+        == bisect.bisect_right(times, s["pos_t_unix_s"] + STAMP_S) - 1 for s in samples)
+    # The same positions against LOCAL_POSITION_NED (about the EKF origin: here the
+    # arming point), where the vehicle sent both from one physics step (the same
+    # time_boot_ms): the two messages agree.
+    local = {m.time_boot_ms: m for _, m in tlog["LOCAL_POSITION_NED"]}
+    pairs = [(m, local[m.time_boot_ms]) for _, m in gpos if m.time_boot_ms in local]
+    home = tlog["HOME_POSITION"][-1][1]
+    print(f"{len(pairs)} of {len(gpos)} GLOBAL_POSITION_INT share a time_boot_ms with a "
+          "LOCAL_POSITION_NED")
+    for g, loc in pairs[-200:]:
+        assert math.dist(_about_home(g, home), (loc.x, loc.y, -loc.z)) < 0.05, (g, loc)
     moved = math.dist((samples[0]["n"], samples[0]["e"]), (samples[-1]["n"], samples[-1]["e"]))
     flown = sum(math.dist((a["n"], a["e"]), (b["n"], b["e"]))
                 for a, b in itertools.pairwise(samples))

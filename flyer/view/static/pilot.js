@@ -183,7 +183,8 @@ function onFrame(f) {
 flyerView.three = { scene, camera, drone };
 // What a test reads: the drone as drawn, converted back to north/east/up.
 flyerView.drone = () => ({ n: -drone.position.z, e: drone.position.x, up: drone.position.y,
-  t_unix_s: flyerView.last ? flyerView.last.t_unix_s : null, seq: flyerView.last ? flyerView.last.seq : null });
+  t_unix_s: flyerView.last ? flyerView.last.t_unix_s : null, seq: flyerView.last ? flyerView.last.seq : null,
+  pos_t_unix_s: flyerView.last ? flyerView.last.pos_t_unix_s : null });
 
 window.addEventListener("resize", () => {
   camera.aspect = window.innerWidth / window.innerHeight;
