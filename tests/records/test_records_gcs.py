@@ -30,12 +30,6 @@ GCS_SYSID = 250  # the test's GCS: not flyer (255), not the vehicle (1)
 GCS_SETPOINT_VX = 7.25  # a velocity flyer never commands: recognisable at the vehicle
 
 
-def _free_udp_port() -> int:
-    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
-
-
 def _free_tcp_port() -> int:
     with socket.socket() as s:
         s.bind(("127.0.0.1", 0))
@@ -45,10 +39,13 @@ def _free_tcp_port() -> int:
 class Gcs:
     """QGroundControl's place: pymavlink listening on loopback UDP, polled without blocking."""
 
-    def __init__(self, port: int) -> None:
+    def __init__(self) -> None:
+        # port 0: the OS picks a free one as it binds (a port picked first and bound
+        # after could be taken in between by another test of the suite)
         self.conn = mavutil.mavlink_connection(
-            f"udpin:127.0.0.1:{port}", source_system=GCS_SYSID, source_component=190
+            "udpin:127.0.0.1:0", source_system=GCS_SYSID, source_component=190
         )
+        self.port: int = self.conn.port.getsockname()[1]
         self.got: list = []
 
     def poll(self) -> None:
@@ -75,9 +72,8 @@ class Gcs:
 
 @pytest.fixture
 def gcs():
-    port = _free_udp_port()
-    g = Gcs(port)
-    yield port, g
+    g = Gcs()
+    yield g.port, g
     g.close()
 
 
@@ -186,6 +182,21 @@ async def test_a_gcs_that_is_not_there_costs_nothing(fly, make_config):
     assert summary["telemetry_messages"] > 100
 
 
+async def _forward_until_open(fwd: GcsForwarder, vehicle_side, logs: list) -> None:
+    """Run the forwarder until it says its port is open (by then it has said any warning
+    about where it listens), then stop it: a condition, not a guess at how long it takes."""
+    task = asyncio.create_task(fwd.run(vehicle_side, lambda: False))
+    try:
+        end = time.monotonic() + 10.0
+        while not any(e["event"] == "forwarding telemetry to the GCS" for e in logs):
+            assert not task.done(), task.result()
+            assert time.monotonic() < end, f"the GCS port did not open: {logs}"
+            await asyncio.sleep(0.01)
+    finally:
+        task.cancel()
+        await asyncio.gather(task, return_exceptions=True)
+
+
 async def test_a_listening_forward_port_off_loopback_is_said_once():
     cfg = config_from_data({"gcs": "udpin:0.0.0.0:0"})
     fwd = GcsForwarder(cfg.gcs, cfg.vehicle)
@@ -193,19 +204,13 @@ async def test_a_listening_forward_port_off_loopback_is_said_once():
         cfg.gcs, cfg.vehicle, url=parse_link_url("udpout:127.0.0.1:9")
     ).endpoint
     with structlog.testing.capture_logs() as logs:
-        task = asyncio.create_task(fwd.run(vehicle_side, lambda: False))
-        await asyncio.sleep(0.2)
-        task.cancel()
-        await asyncio.gather(task, return_exceptions=True)
+        await _forward_until_open(fwd, vehicle_side, logs)
     warnings = [e for e in logs if "beyond this machine" in e["event"]]
     assert len(warnings) == 1 and warnings[0]["log_level"] == "warning"
     # Loopback: no warning.
     cfg = config_from_data({"gcs": "udpin:127.0.0.1:0"})
     with structlog.testing.capture_logs() as logs:
-        task = asyncio.create_task(GcsForwarder(cfg.gcs, cfg.vehicle).run(vehicle_side, bool))
-        await asyncio.sleep(0.2)
-        task.cancel()
-        await asyncio.gather(task, return_exceptions=True)
+        await _forward_until_open(GcsForwarder(cfg.gcs, cfg.vehicle), vehicle_side, logs)
     assert not [e for e in logs if "beyond this machine" in e["event"]]
 
 
