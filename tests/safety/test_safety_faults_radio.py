@@ -8,15 +8,15 @@ measures the loss it is given, `telemetry_lost` engages exactly when a telemetry
 passes the 1 s timeout, the vehicle obeys the setpoints that got through and flies the
 figure-8, and no other failsafe shows up in the summary.
 
-The verdicts do not depend on how busy the machine is. Each flight has its own test,
-so its own event loop (and, under xdist, often its own process): seven daemons in one
-loop made every tick late on a loaded machine. And the checks are made against what
-the code observed, on its own clock: every tick's failsafe inputs (the daemon's
-`now_s`, the newest paddle sample's and telemetry's arrival), every telemetry packet
-and heartbeat at the daemon's receive side, every setpoint it sent, and the counters of
-the radio and the vehicle. A failsafe episode must start and end on the very ticks whose
-inputs call for it; a tick that comes late because the machine is busy moves the
-episode with it, and a scripted pilot that is not scheduled for 0.2 s is, for the
+The verdicts do not depend on how busy the machine is. Each flight has its own test, so
+its own event loop (and, under xdist, often its own process): seven daemons in one loop
+made every tick late on a loaded machine. And the checks are made against what the code
+observed (conftest.py's `observe`), on its own clock: every tick's failsafe inputs (the
+daemon's `now_s`, the newest paddle sample's and telemetry's arrival), every telemetry
+packet and heartbeat at the daemon's receive side, every setpoint it sent, and the
+counters of the radio and the vehicle. A failsafe episode must start and end on the very
+ticks whose inputs call for it; a tick that comes late because the machine is busy moves
+the episode with it, and a scripted pilot that is not scheduled for 0.2 s is, for the
 daemon, lost input (it says so, and the test checks that it said it on those ticks).
 """
 
