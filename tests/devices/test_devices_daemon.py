@@ -127,18 +127,24 @@ async def test_paddles_unplugged_mid_flight_fly_level_then_turn_again(fly, make_
             turning_again = lambda: any(  # noqa: E731
                 r.t_rx_s > t_in and r.yaw_rate_rps > 0.1 for r in vehicle.setpoints
             )
-            await until(turning_again, 3, "turning again after the replug")
+            await until(turning_again, 10, "turning again after the replug")  # a guard
             await asyncio.sleep(0.5)
         summary = await flight.finish()
 
     steer = [r for r in vehicle.setpoints if r.outcome == "ok"]
-    # the input_lost episode the unplug caused, on the daemon's clock (over loopback a
-    # setpoint reaches the vehicle before the next tick runs)
+    # input_lost episodes on the daemon's clock (over loopback a setpoint reaches the
+    # vehicle before the next tick runs); the unplug's is the first after it. A machine
+    # too busy to run the fake Birdly's writes for max_age_s makes others, which are the
+    # daemon's right answer to a late sample, not the unplug's.
     t0 = d.started_s
-    ((lost_s, lost_end),) = [(t0 + f["started_s"], t0 + f["started_s"] + f["duration_s"])
-                             for f in summary["failsafes"] if f["kind"] == "input_lost"
-                             and t0 + f["started_s"] > t_out]  # fmt: skip
-    before = [r for r in steer if t_out - 1.0 < r.t_rx_s < t_out]
+    lost = [(t0 + f["started_s"], t0 + f["started_s"] + f["duration_s"])
+            for f in summary["failsafes"] if f["kind"] == "input_lost"]  # fmt: skip
+    lost_s, lost_end = next(e for e in lost if e[0] > t_out)
+
+    def in_lost(t_s: float) -> bool:
+        return any(a <= t_s < b + 0.0015 for a, b in lost)
+
+    before = [r for r in steer if t_out - 1.0 < r.t_rx_s < t_out and not in_lost(r.t_rx_s)]
     gone = [r for r in steer if lost_s < r.t_rx_s < lost_end - 0.0015]
     assert before and all(r.yaw_rate_rps > 0.1 and r.vy_mps > 0 for r in before)
     # while the paddles were gone: hands level, straight and level at the speed

@@ -82,11 +82,11 @@ def test_pages_load_connect_and_the_drone_moves_as_the_vehicle_flies(browser, ma
         # A page that talks: what it says is dropped, and reaches nothing.
         assert pilot.evaluate(READ_ONLY_PROBE) is True
         flight.until(lambda: d.view.counters.incoming_ignored >= 2, 5, "the page's messages")
-        # No setpoint lost with three pages open: every one flyer had sent by now has
-        # reached the vehicle half a second later (loopback), and no other (the page's
-        # "command" never became one).
+        # No setpoint lost with three pages open: every one flyer had sent by now reaches
+        # the vehicle (loopback: waited for, however busy the machine), and no other (the
+        # page's "command" never became one).
         sent = d.session.counters.commands_sent
-        time.sleep(0.5)
+        flight.until(lambda: len(d.sim.setpoints) >= sent, 10, f"{sent} setpoints received")
         received = len(d.sim.setpoints)
         sent_later = d.session.counters.commands_sent
     finally:
