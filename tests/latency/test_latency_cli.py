@@ -59,10 +59,13 @@ def test_latency_test_against_flyer_echo_on_loopback(echo_server, tmp_path):
         assert row["sent"] == round(2 * row["rate_hz"])
         assert row["loss_pct"] == 0.0 and row["uplink"]["lost"] == row["downlink"]["lost"] == 0
         assert row["duplicated"] == 0 and row["corrupt"] == 0
-        # feedback at the command rate: most commands are carried back, and each waited
-        # at the far end less than one feedback period (its own clock says so)
+        # feedback at the command rate: most commands are carried back, each after a wait
+        # at the far end for its feedback tick, which the far end reports and the link's
+        # round trip leaves out. (How long: under one period when the tick is on time,
+        # the pure far end's test; a tick that a busy machine runs late holds it longer:
+        # 32 ms at 50 Hz once in `make test-loaded`, so no bound on this real clock.)
         assert row["measured"] > 0.5 * row["sent"]
-        assert row["hold_ms"]["max"] <= 1000 / row["rate_hz"] + 1.0
+        assert row["hold_ms"]["max"] > 0 and row["hold_ms"]["max"] <= row["rtt_ms"]["max"]
         assert row["rtt_ms"]["median"] >= row["link_rtt_ms"]["median"]
     assert dev["radio"] is None
     rows = list(csv.DictReader(table_csv.open()))

@@ -117,6 +117,30 @@ def test_feedback_phase_sweeps_the_period():
     assert statistics.fmean(holds) == pytest.approx(25, abs=5)
 
 
+def test_a_late_feedback_tick_holds_its_command_longer_but_never_beyond_the_previous_tick():
+    """On a real clock a busy machine runs a feedback tick late: the command it carries
+    waited that much longer (what `hold_us` says, so that the link's own round trip is
+    the rest), yet always less than the gap since the previous tick: each command goes
+    back on the first tick after it came."""
+    fe = FeedbackFarEnd()
+    fe.on_frame(encode_probe(1, 0, 0, 21, 50.0, 56), 0.0)
+    ticks, firsts, carried, seq = [], [], set(), 1
+    for late_s in (0.0, 0.012, 0.0, 0.031, 0.004, 0.07, 0.0, 0.0):  # each tick's lateness
+        t_tick = fe.next_tick_s() + late_s
+        for frame in fe.tick(t_tick):
+            p = ProbeDecoder().feed(frame)[0]
+            if p.seq not in carried:  # the first feedback to carry it: the one measured
+                carried.add(p.seq)
+                firsts.append((p.hold_us / 1e6, t_tick, ticks[-1] if ticks else None))
+        ticks.append(t_tick)
+        fe.on_frame(encode_probe(1, seq, seq, 21, 50.0, 56), t_tick + 0.001)  # just after
+        seq += 1
+    holds = [h for h, _, _ in firsts]
+    assert len(firsts) == 8 and max(holds) > 0.02 * 1.5  # late ticks: longer than a period
+    for hold, t_tick, before in firsts:
+        assert before is None or hold < t_tick - before, (hold, t_tick, before)
+
+
 def test_feedback_accounting_counts_each_way():
     ms = 1_000_000
     step = SweepStep(10.0, 10, 21, reply_size=56, steady_from_seq=2)
