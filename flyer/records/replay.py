@@ -434,7 +434,8 @@ def iter_summary_rows(s: dict[str, Any]) -> Iterable[tuple[str, str]]:
 
 
 # ------------------------------------------------------------ flyer replay FLIGHT --view
-_TIMELINE_TYPES = ("LOCAL_POSITION_NED", "ATTITUDE", "GLOBAL_POSITION_INT", "HEARTBEAT")
+_TIMELINE_TYPES = ("LOCAL_POSITION_NED", "ATTITUDE", "GLOBAL_POSITION_INT", "HEARTBEAT",
+                   "HOME_POSITION")
 _TIMELINE_EVENTS = ("phase", "input", "feedback", "command", "latency", "failsafe", "waypoint")
 
 

@@ -35,6 +35,9 @@ class Timeline:
             "alt_m": None, "speed_mps": None, "hands": None, "platform": None, "fan": None,
             "command": None, "link": {"rtt_ms": None, "loss_pct": None, "cmd_age_ms": None},
         }
+        # home from the EKF origin (HOME_POSITION's x, y, z, NED m): LOCAL_POSITION_NED is
+        # about the origin, which ArduPilot sets at its first fix, not at home
+        self._home: tuple[float, float, float] | None = None
         self._open: dict[str, float] = {}  # failsafe kind -> start (flight s)
         self._episodes: list[dict[str, Any]] = []
         self._results: list[dict[str, Any]] = []
@@ -89,7 +92,8 @@ class Timeline:
                     self._t0 = t_unix_s
                     self._next_t = t_unix_s
                 self._tick(t_unix_s)
-                s["pos"] = {"n": num(msg.x), "e": num(msg.y), "up": num(-msg.z)}
+                hn, he, hd = self._home or (0.0, 0.0, 0.0)
+                s["pos"] = {"n": num(msg.x - hn), "e": num(msg.y - he), "up": num(hd - msg.z)}
                 s["pos_t_unix_s"] = round(t_unix_s, 6)
                 s["vel"] = {"n": num(msg.vx), "e": num(msg.vy), "up": num(-msg.vz)}
                 s["speed_mps"] = num(math.hypot(msg.vx, msg.vy), 2)
@@ -99,6 +103,10 @@ class Timeline:
             self._tick(t_unix_s)
             if kind == "ATTITUDE":
                 s["att"] = {"roll": deg(msg.roll), "pitch": deg(msg.pitch), "yaw": deg(msg.yaw)}
+            elif kind == "HOME_POSITION" and self._home is None:
+                home = (float(msg.x), float(msg.y), float(msg.z))
+                if all(math.isfinite(v) and abs(v) <= 100_000.0 for v in home):
+                    self._set_home(home)
             elif kind == "GLOBAL_POSITION_INT":
                 s["alt_m"] = num(msg.relative_alt / 1000.0, 2)
             elif kind == "HEARTBEAT" and msg.type != 6:  # not a GCS's (MAV_TYPE_GCS)
@@ -106,6 +114,16 @@ class Timeline:
                 s["armed"] = bool(msg.base_mode & 128)  # MAV_MODE_FLAG_SAFETY_ARMED
         except (AttributeError, TypeError, ValueError, OverflowError):
             self.rejected += 1
+
+    def _set_home(self, home: tuple[float, float, float]) -> None:
+        """Home is known: the positions so far, and every one after, are about it."""
+        self._home = home
+        hn, he, hd = home
+        for frame in [*self.frames, self._s]:
+            pos = frame.get("pos")
+            if pos and None not in (pos["n"], pos["e"], pos["up"]):
+                frame["pos"] = {"n": num(pos["n"] - hn), "e": num(pos["e"] - he),
+                                "up": num(pos["up"] + hd)}  # fmt: skip
 
     def add_event(self, ev: dict[str, Any]) -> None:
         """An events-log line (flyer.records.events)."""

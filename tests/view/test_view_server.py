@@ -153,6 +153,24 @@ def test_timeline_has_a_frame_every_tenth_of_a_second_with_the_newest_of_everyth
     assert last["failsafes"] == [] and last["episodes"][0]["duration_s"] == pytest.approx(1.0)
 
 
+def test_timeline_positions_are_about_home_not_the_ekf_origin():
+    # LOCAL_POSITION_NED is about the EKF origin (ArduPilot's first fix); home is 35 m
+    # north, 20 m west of it and 2 m up: HOME_POSITION's x, y, z (NED, from the origin),
+    # which arrives after the first positions (flyer asks for it at 0.5 Hz)
+    tl = Timeline()
+    home = mav.MAVLink_home_position_message(465191000, 65668000, 400000, 35.0, -20.0, -2.0,
+                                             [1, 0, 0, 0], 0, 0, 0)  # fmt: skip
+    for k in range(20):
+        t = 100.0 + k * 0.1
+        tl.add_message(t, _msg(mav.MAVLink_local_position_ned_message(0, 35.0 + k, -20.0, -27.0,
+                                                                     10, 0, 0)))  # fmt: skip
+        if k == 5:
+            tl.add_message(t, _msg(home))
+    frames = tl.result()["frames"]
+    assert frames[0]["pos"] == {"n": 0.0, "e": 0.0, "up": 25.0}  # before home came: moved too
+    assert frames[-1]["pos"] == {"n": 19.0, "e": 0.0, "up": 25.0}
+
+
 def test_run_with_a_view_port_in_use_is_one_line_and_exit_2(tmp_path, capsys):
     cfg = tmp_path / "sim.yaml"
     cfg.write_text("vehicle: {link: sim}\nrecords: {enabled: false}\nlogging: {level: error}\n")
