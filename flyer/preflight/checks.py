@@ -33,9 +33,16 @@ EKF_READY = (mav.EKF_ATTITUDE | mav.EKF_VELOCITY_HORIZ | mav.EKF_POS_HORIZ_REL
              | mav.EKF_POS_HORIZ_ABS)  # fmt: skip
 
 # the vehicle's own failsafes, a backstop to flyer's
-ARDUPILOT_BACKSTOP = ("FS_GCS_ENABLE", "FS_THR_ENABLE", "FS_THR_VALUE", "GUID_TIMEOUT",
-                      "FENCE_ENABLE", "FENCE_ALT_MAX", "FENCE_RADIUS", "RTL_ALT", "FLTMODE_CH",
-                      *(f"FLTMODE{n}" for n in range(1, 7)))  # fmt: skip
+ARDUPILOT_FAILSAFES = ("FS_GCS_ENABLE", "FS_THR_ENABLE", "FS_THR_VALUE", "FS_OPTIONS",
+                       "GUID_TIMEOUT", "FENCE_ENABLE", "FENCE_TYPE", "FENCE_ACTION",
+                       "FENCE_ALT_MAX", "FENCE_RADIUS", "RTL_ALT")  # fmt: skip
+ARDUPILOT_BACKSTOP = (*ARDUPILOT_FAILSAFES, "FLTMODE_CH", *(f"FLTMODE{n}" for n in range(1, 7)))
+# AC_Fence.h: FENCE_TYPE bits; FENCE_ACTION 0 is AC_FENCE_ACTION_REPORT_ONLY
+FENCE_TYPE_ALT_MAX, FENCE_TYPE_CIRCLE = 1, 2
+FENCE_ACTION_REPORT_ONLY = 0
+# ArduCopter/Parameters.cpp FS_OPTIONS bit 2: "Continue if in Guided on RC failsafe"
+# (Copter::FailsafeOption::RC_CONTINUE_IF_GUIDED); there is no GUIDED bit for the GCS failsafe
+FS_OPTION_RC_CONTINUE_IF_GUIDED = 4
 # PX4: data link loss action, RC loss action, offboard loss timeout, geofence action and
 # distances (0: off), return altitude (src/modules/navigator, commander *_params.c)
 PX4_BACKSTOP = ("NAV_DLL_ACT", "NAV_RCL_ACT", "COM_OF_LOSS_T", "GF_ACTION", "GF_MAX_VER_DIST",
@@ -64,10 +71,22 @@ def _no_link(name: str, obs: Observation) -> Check | None:
 
 
 def _effective(cfg: Config, obs: Observation) -> dict[str, float]:
-    """The values as `flyer run` leaves them: the vehicle's, with the profile set."""
-    values = {n: v for n, v in obs.params.items() if v is not None}
+    """The values as `flyer run` leaves them: the vehicle's, with the profile set. A
+    non-finite value (NaN, inf: a float off the wire) is no reading: left out, as unread."""
+    values = {n: v for n, v in obs.params.items() if v is not None and math.isfinite(v)}
     values.update(cfg.vehicle.params)
     return values
+
+
+def _nonfinite_names(cfg: Config, obs: Observation) -> list[str]:
+    return [n for n, v in obs.params.items()
+            if v is not None and not math.isfinite(v) and n not in cfg.vehicle.params]  # fmt: skip
+
+
+def _nonfinite(cfg: Config, obs: Observation) -> list[str]:
+    """The vehicle's answers that are no number (NaN, inf), the profile's names aside."""
+    return [f"{n} {v}" for n, v in obs.params.items()
+            if v is not None and not math.isfinite(v) and n not in cfg.vehicle.params]  # fmt: skip
 
 
 # ---------------------------------------------------------------------- link
@@ -144,11 +163,19 @@ def check_commands(cfg: Config, obs: Observation) -> Check:
         return Check("commands answered", FAIL, "cannot check: no link to the vehicle")
     f = obs.facts
     answered = [f"{k}: {a}" for k, a in obs.answers.items()]
-    got_any = (f.commands_answered > 0 or obs.timesync_answered > 0
-               or any(v is not None for v in obs.params.values()))  # fmt: skip
-    if got_any:
+    # a request that needs an answer: a parameter read, a command's ACK (AUTOPILOT_VERSION's
+    # REQUEST_MESSAGE, RUN_PREARM_CHECKS); TIMESYNC alone is answered by some radios and
+    # routers too, and says nothing of commands
+    params = any(v is not None for v in obs.params.values())
+    acked = [k for k, a in obs.answers.items() if k != "TIMESYNC" and k != "parameter reads"
+             and a != "no answer"]  # fmt: skip
+    if params or acked or obs.autopilot_version is not None:
         return Check("commands answered", PASS, "the vehicle answers (" + "; ".join(answered)
                      + ")", details={"answers": dict(obs.answers)})
+    if obs.timesync_answered > 0:
+        return Check("commands answered", WARN, "only TIMESYNC was answered: no parameter "
+                     "read, no command (AUTOPILOT_VERSION) got an answer; "
+                     + ignored_cause(f), details={"answers": dict(obs.answers)})
     return Check("commands answered", FAIL, "nothing flyer asked got an answer: "
                  + ignored_cause(f), details={"answers": dict(obs.answers)})
 
@@ -239,6 +266,11 @@ def _backstop_ardupilot(cfg: Config, values: dict[str, float]) -> list[str]:
     if thr is not None and int(thr) == 0:
         out.append("the RC failsafe is off (FS_THR_ENABLE 0): a transmitter that dies does "
                    "nothing; set FS_THR_ENABLE 1 (RTL)")
+    options = have("FS_OPTIONS")
+    if options is not None and int(options) & FS_OPTION_RC_CONTINUE_IF_GUIDED:
+        out.append(f"FS_OPTIONS {options:g} has bit 2 (4, continue if in Guided on RC "
+                   "failsafe): with the safety pilot's transmitter dead the vehicle stays in "
+                   "flyer's hands; clear bit 2")
     guid = have("GUID_TIMEOUT")
     if guid is not None and guid > GUID_TIMEOUT_WARN_S:
         out.append(f"GUID_TIMEOUT {guid:g} s: the vehicle flies a stale setpoint that long")
@@ -250,6 +282,18 @@ def _backstop_ardupilot(cfg: Config, values: dict[str, float]) -> list[str]:
                    "FENCE_ALT_MAX at or beyond flyer's")
     elif fence is not None:
         alt, radius = have("FENCE_ALT_MAX"), have("FENCE_RADIUS")
+        kind, action = have("FENCE_TYPE"), have("FENCE_ACTION")
+        if action is not None and int(action) == FENCE_ACTION_REPORT_ONLY:
+            out.append("the vehicle's fence only reports a breach (FENCE_ACTION 0): no "
+                       "backstop; set FENCE_ACTION 1 (RTL or Land)")
+        if kind is not None and not int(kind) & FENCE_TYPE_ALT_MAX:
+            alt = None  # not enforced: its value says nothing
+            out.append(f"FENCE_TYPE {kind:g} has no altitude fence (bit 0, 1): nothing stops "
+                       "the vehicle above flyer's ceiling; add 1 to FENCE_TYPE")
+        if kind is not None and not int(kind) & FENCE_TYPE_CIRCLE:
+            radius = None
+            out.append(f"FENCE_TYPE {kind:g} has no circle fence (bit 1, 2): FENCE_RADIUS is "
+                       "not enforced; add 2 to FENCE_TYPE")
         if alt is not None and alt < s.geofence_ceiling_m:
             out.append(f"FENCE_ALT_MAX {alt:g} m is under flyer's ceiling "
                        f"(safety.geofence_ceiling_m {s.geofence_ceiling_m:g}): the vehicle's "
@@ -304,6 +348,7 @@ def check_params(cfg: Config, obs: Observation) -> Check:
     to_set = [f"{n} {obs.params[n]:g} -> {v:g}" for n, v in profile.items()
               if obs.params.get(n) is not None and not math.isclose(obs.params[n] or 0.0, v,
                                                                     rel_tol=1e-6)]  # fmt: skip
+    nonfinite = _nonfinite(cfg, obs)
     if obs.params_applied is not None and not obs.params_problems:
         notes.append(f"profile set and verified now (--apply-params): {len(profile)} values")
     elif to_set:
@@ -311,10 +356,12 @@ def check_params(cfg: Config, obs: Observation) -> Check:
     values = _effective(cfg, obs)
     px4 = cfg.vehicle.autopilot == "px4"
     backstop = _backstop_px4(cfg, values) if px4 else _backstop_ardupilot(cfg, values)
-    names = PX4_BACKSTOP if px4 else ARDUPILOT_BACKSTOP[:8]
+    names = PX4_BACKSTOP if px4 else ARDUPILOT_FAILSAFES
     unread = [n for n in names if obs.params.get(n) is None]
     if unread:
         backstop.append("not answered: " + ", ".join(unread))
+    if nonfinite:
+        backstop.append("answered with no number, read as unread: " + ", ".join(nonfinite))
     status = FAIL if fails else WARN if backstop else PASS
     if fails or backstop:
         reason = "; ".join(fails + backstop)
@@ -327,6 +374,27 @@ def check_params(cfg: Config, obs: Observation) -> Check:
 
 
 # --------------------------------------------------------------- safety pilot
+# RC_Channel's mode switch read (libraries/RC_Channel/RC_Channel.cpp read_mode_switch, as
+# RC_ModeSwitch::readSwitch before it): a PWM at or under 900 or at or over 2200 is "an
+# error condition", no switch position at all
+SWITCH_PWM_MIN, SWITCH_PWM_MAX = 900, 2200
+RC_RECEIVER = mav.MAV_SYS_STATUS_SENSOR_RC_RECEIVER
+
+
+def _receiver(obs: Observation) -> str | None:
+    """Why SYS_STATUS says the safety pilot has no RC, or None. ArduCopter sets the
+    RC_RECEIVER bit present and enabled once a receiver was ever seen, healthy while it is
+    not in radio failsafe (ArduCopter/GCS_Copter.cpp update_vehicle_sensor_status_flags);
+    a vehicle that never sets it present says nothing either way (PX4, older firmware)."""
+    if obs.sensors is None:
+        return None
+    present, _enabled, health = obs.sensors
+    if present & RC_RECEIVER and not health & RC_RECEIVER:
+        return ("the vehicle says its RC receiver is unhealthy (SYS_STATUS RC_RECEIVER: in "
+                "radio failsafe): the safety pilot's transmitter is off or out of range")
+    return None
+
+
 def check_safety_pilot(cfg: Config, obs: Observation) -> Check:
     gone = _no_link("safety pilot", obs)
     if gone is not None:
@@ -338,6 +406,10 @@ def check_safety_pilot(cfg: Config, obs: Observation) -> Check:
     if count == 0:
         return Check("safety pilot", FAIL, "no RC: the safety pilot's transmitter is off or "
                      "not bound (RC_CHANNELS carries no channel); switch it on before anything")
+    unhealthy = _receiver(obs)
+    if unhealthy is not None:
+        return Check("safety pilot", FAIL, f"RC_CHANNELS carry {count} channels, but "
+                     f"{unhealthy}")
     auto = cfg.vehicle.auto_takeoff.enabled
     hb = obs.heartbeat
     assert hb is not None
@@ -347,17 +419,33 @@ def check_safety_pilot(cfg: Config, obs: Observation) -> Check:
                          "vehicle is in OFFBOARD already")
         return Check("safety pilot", PASS, f"transmitter on ({count} channels), mode {hb.mode}")
     values = _effective(cfg, obs)
-    channel = int(values.get("FLTMODE_CH", 5))
-    if not 1 <= channel <= count:
+    bad = [n for n in ("FLTMODE_CH", *(f"FLTMODE{n}" for n in range(1, 7)))
+           if n in _nonfinite_names(cfg, obs)]  # fmt: skip
+    if bad:
+        return Check("safety pilot", WARN, f"transmitter on ({count} channels), but "
+                     f"{', '.join(bad)} answered with no number: the mode switch is unknown")
+    channel = int(values.get("FLTMODE_CH", 5))  # ArduCopter's default: channel 5
+    if not 1 <= channel <= min(count, len(pwm)):
         return Check("safety pilot", WARN, f"transmitter on ({count} channels), but the mode "
                      f"switch channel FLTMODE_CH {channel} is not among them")
-    position = switch_position(pwm[channel - 1])
     modes = {n: int(values[f"FLTMODE{n}"]) for n in range(1, 7) if f"FLTMODE{n}" in values}
+    if len(modes) == 6 and all(m == COPTER_GUIDED for m in modes.values()):
+        return Check("safety pilot", FAIL, f"transmitter on ({count} channels), but every "
+                     "switch position selects GUIDED (FLTMODE1-6): the safety pilot cannot "
+                     "take the vehicle back from flyer; put a manual mode (STABILIZE, "
+                     "ALT_HOLD, LOITER) on at least one position")
+    raw = pwm[channel - 1]
+    if raw <= SWITCH_PWM_MIN or raw >= SWITCH_PWM_MAX:
+        return Check("safety pilot", FAIL, f"transmitter on ({count} channels), but the mode "
+                     f"switch (channel {channel}) reads PWM {raw}: no valid switch reading "
+                     f"(ArduPilot ignores {SWITCH_PWM_MIN} or under, {SWITCH_PWM_MAX} or over); "
+                     "the channel is not the switch, or the receiver is in failsafe")
+    position = switch_position(raw)
     selected = modes.get(position)
     name = copter_mode_name(selected) if selected is not None else "?"
     guided_at = [n for n, m in modes.items() if m == COPTER_GUIDED]
     where = (f"transmitter on ({count} channels), mode switch (channel {channel}, PWM "
-             f"{pwm[channel - 1]}) at position {position}: {name}")
+             f"{raw}) at position {position}: {name}")
     if selected == COPTER_GUIDED and not auto:
         return Check("safety pilot", FAIL, where + ": the safety pilot takes off in a manual "
                      "mode and switches to GUIDED to hand over; put the switch on another "
