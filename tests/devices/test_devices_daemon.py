@@ -85,9 +85,14 @@ async def test_sim_devices_fly_through_every_device_path(fly, make_config, monke
     live = [sp for sp in got[-tail - 1 : -1] if sp.live]
     assert live and max(sp.fan_duty for sp in live) > 0.7  # 12 m/s of 15: the wind blows
     assert d.rig.platform.decoder.rejected == {}
-    # rate-limited: no step beyond max_rate_dps times the longest step the code took
-    longest_dt_s = max(clamp_dt_s(args[3]) for args, _ in feedback_calls)
-    assert d.rig.platform.max_step_deg <= 40.0 * longest_dt_s + 0.006
+    # rate-limited: each frame read off the pty moves no more than max_rate_dps times the
+    # step the code took for it (frame for frame, over the matched tail: the frames before
+    # the spy was set have steps it never saw, a busy machine's first ones the longest)
+    dts = [clamp_dt_s(args[3]) for args, _ in feedback_calls][-tail:]
+    matched = got[-tail - 1 : -1]
+    for dt_s, before, after in zip(dts[1:], matched[:-1], matched[1:], strict=True):
+        step = max(abs(after.roll_deg - before.roll_deg), abs(after.pitch_deg - before.pitch_deg))
+        assert step <= 40.0 * dt_s + 2 * 0.006, (step, dt_s)  # each end quantized
 
     # Gimbal: each aim is the velocity command's base plus the head, clipped, slewed;
     # the vehicle received exactly those, in order.
