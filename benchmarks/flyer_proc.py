@@ -28,6 +28,7 @@ import json
 import math
 import os
 import sys
+import threading
 import time
 from typing import Any
 
@@ -79,6 +80,54 @@ class Probe:
         self.raw: Latest[Any] | None = None  # the paddle source's frames before calibration
         self.sample_seq = -1
         self.paddle_used: list[tuple[int, float]] = []
+        self.tick_cpu0_s = math.nan  # --cpu-split: the tick's thread_time at its start
+
+
+class CpuSplit:
+    """`--cpu-split`: the main thread's CPU (time.thread_time) by what it ran: the tick
+    (its wake -> its wait), telemetry (a datagram or stream read and all it fed),
+    device reads and the platform frame outside the tick (the old wake-ups); the rest
+    is the loop itself, the timers and the wait. Outermost only: nothing counts twice."""
+
+    def __init__(self) -> None:
+        self.on = False
+        self.busy = False
+        self.cpu_s: dict[str, float] = {}
+        self.calls: dict[str, int] = {}
+
+    def add(self, name: str, cpu_s: float, inner: bool = False) -> None:
+        if self.on:
+            if inner:  # of the tick's own CPU: under another name, not in the sum
+                name = f"of_tick_{name}"
+            self.cpu_s[name] = self.cpu_s.get(name, 0.0) + cpu_s
+            self.calls[name] = self.calls.get(name, 0) + 1
+
+    def wrap(self, owner: Any, attr: str, name: str, inner: bool = False) -> None:
+        """`inner`: counted inside the tick too (a part of it, not beside it)."""
+        real = getattr(owner, attr)
+        split = self
+
+        def timed(*args: Any, **kw: Any) -> Any:
+            if split.busy and inner:
+                c0 = time.thread_time()
+                try:
+                    return real(*args, **kw)
+                finally:
+                    split.add(name, time.thread_time() - c0, inner=True)
+            if split.busy:
+                return real(*args, **kw)
+            split.busy = True
+            c0 = time.thread_time()
+            try:
+                return real(*args, **kw)
+            finally:
+                split.add(name, time.thread_time() - c0)
+                split.busy = False
+
+        setattr(owner, attr, timed)
+
+
+SPLIT = CpuSplit()
 
 
 class _Lateness(RollingStats):
@@ -95,6 +144,9 @@ class _Lateness(RollingStats):
             p.deadline_s.append(time.monotonic() - value)
         p.tick_start_s = time.monotonic()  # the next tick's work starts now
         p.read_s = math.nan
+        if SPLIT.on:
+            SPLIT.busy = True
+            p.tick_cpu0_s = time.thread_time()
         return super().add(value)
 
 
@@ -147,6 +199,10 @@ def _instrument(d: BenchDaemon) -> Probe:
     async def wait_deadline(timer: Any, deadline_s: float) -> None:
         if p.on and math.isfinite(p.tick_start_s):
             p.tick_total_s.append(time.monotonic() - p.tick_start_s)
+        if SPLIT.busy and math.isfinite(p.tick_cpu0_s):
+            SPLIT.add("tick", time.thread_time() - p.tick_cpu0_s)
+            SPLIT.busy = False
+            p.tick_cpu0_s = math.nan
         await real_wait(timer, deadline_s)
 
     d._wait_deadline = wait_deadline  # type: ignore[method-assign]
@@ -159,6 +215,19 @@ def _instrument(d: BenchDaemon) -> Probe:
 
         VehicleSession.send_velocity = send_velocity  # type: ignore[method-assign]
     return p
+
+
+def _wrap_for_split() -> None:
+    from flyer.devices.serial_device import DevicePort
+    from flyer.link import mavlink
+
+    SPLIT.wrap(mavlink._DatagramSocket, "_drain", "telemetry")  # the fast path's UDP
+    SPLIT.wrap(mavlink._Datagram, "datagram_received", "telemetry")  # asyncio's transport
+    SPLIT.wrap(mavlink._Stream, "data_received", "telemetry")
+    SPLIT.wrap(DevicePort, "_readable", "device_reads")  # outside the tick: the old readers
+    SPLIT.wrap(Daemon, "_feedback_step", "feedback", inner=True)  # the old: its own timer
+    SPLIT.wrap(MavlinkEndpoint, "drain", "telemetry", inner=True)  # the tick reads the link
+    SPLIT.wrap(DevicePort, "drain", "device_reads", inner=True)
 
 
 def context_switches() -> int:
@@ -175,6 +244,25 @@ def context_switches() -> int:
     except OSError:
         return 0
     return total
+
+
+def thread_cpu_s() -> dict[str, float]:
+    """CPU seconds of each live Python thread so far, by name (its CPU clock,
+    pthread_getcpuclockid): which thread the process's CPU goes to."""
+    out: dict[str, float] = {}
+    for th in threading.enumerate():
+        if th.ident is None:
+            continue
+        try:
+            clock = time.pthread_getcpuclockid(th.ident)
+            out[th.name] = out.get(th.name, 0.0) + time.clock_gettime(clock)
+        except (OSError, AttributeError):  # gone meanwhile, or not on this platform
+            continue
+    return out
+
+
+def _thread_delta(a: dict[str, float], b: dict[str, float]) -> dict[str, float]:
+    return {k: round(v - a.get(k, 0.0), 6) for k, v in b.items()}
 
 
 def _window(p: Probe, marks: dict[str, int], t0: float, t1: float, c0: float, c1: float,
@@ -224,6 +312,8 @@ async def _measure(args: argparse.Namespace) -> dict[str, Any]:
     clients = await _start_view_clients(d, args) if args.view_clients > 0 else None
     windows = []
     prof = None
+    c_main0 = time.thread_time()
+    SPLIT.on = args.cpu_split
     if args.profile:
         import cProfile
 
@@ -233,16 +323,28 @@ async def _measure(args: argparse.Namespace) -> dict[str, Any]:
     p.on = True
     t0, c0, o0 = time.monotonic(), time.process_time(), d.tick_overruns
     s0, x0 = os.times().system, context_switches()
+    th0 = thread_cpu_s()
     marks: dict[str, int] = {}
     for _ in range(args.windows):
         await asyncio.sleep(args.window_s)
         t1, c1, o1 = time.monotonic(), time.process_time(), d.tick_overruns
         s1, x1 = os.times().system, context_switches()
+        th1 = thread_cpu_s()
         windows.append(_window(p, marks, t0, t1, c0, c1, o1 - o0))
         windows[-1]["cpu_sys_s"] = s1 - s0  # of cpu_s, in the kernel (syscalls)
         windows[-1]["context_switches"] = x1 - x0
-        t0, c0, o0, s0, x0 = t1, c1, o1, s1, x1
+        windows[-1]["thread_cpu_s"] = _thread_delta(th0, th1)  # of cpu_s, per thread
+        t0, c0, o0, s0, x0, th0 = t1, c1, o1, s1, x1, th1
     p.on = False
+    cpu_split = None
+    if SPLIT.on:
+        SPLIT.on = False
+        main_s = time.thread_time() - c_main0
+        cpu_split = {"main_thread_s": round(main_s, 6),
+                     "rest_s": round(main_s - sum(v for k, v in SPLIT.cpu_s.items()
+                                                  if not k.startswith("of_tick_")), 6),
+                     **{f"{k}_s": round(v, 6) for k, v in SPLIT.cpu_s.items()},
+                     **{f"{k}_calls": v for k, v in SPLIT.calls.items()}}  # fmt: skip
     if prof is not None:
         prof.disable()
         prof.dump_stats(args.profile)
@@ -259,6 +361,7 @@ async def _measure(args: argparse.Namespace) -> dict[str, Any]:
         "rate_hz": cfg.vehicle.rate_hz,
         "start_to_measure_s": round(time.monotonic() - started_s, 3),
         "windows": windows,
+        "cpu_split": cpu_split,
         "setpoints_t_s": p.setpoints_t_s,
         "paddle_used": p.paddle_used,
         "phase_at_end": str(d.phase),
@@ -325,6 +428,8 @@ def main() -> None:
     ap.add_argument("--window-s", type=float, default=5.0)
     ap.add_argument("--start-timeout-s", type=float, default=30.0)
     ap.add_argument("--profile", default=None, help="cProfile the measured windows to FILE")
+    ap.add_argument("--cpu-split", action="store_true",
+                    help="the main thread's CPU by tick, telemetry, device reads, the rest")
     ap.add_argument("--no-wait-steer", dest="wait_steer", action="store_false")
     ap.add_argument("--view-clients", type=int, default=-1,
                     help="serve the view (0: with no page) and open this many pages")
@@ -338,6 +443,8 @@ def main() -> None:
         MavlinkEndpoint.FAST_CODEC = False  # this process only: every link as it was
     if args.wakeups == "old":
         Daemon.FEW_WAKEUPS = False  # this process only: the wake-ups as they were
+    if args.cpu_split:
+        _wrap_for_split()
     if args.deadline != "auto":
         Daemon.ONE_WAKE_DEADLINE = args.deadline == "timerfd"
     realtime = runtime.request_realtime() if args.realtime else None

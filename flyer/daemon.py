@@ -40,6 +40,7 @@ from flyer.flight import FlightStats
 from flyer.latency.monitor import LinkLatency
 from flyer.latency.stats import RollingStats
 from flyer.latest import Latest
+from flyer.link.mavlink import MavlinkEndpoint
 from flyer.link.signing import enable_signing, load_signing_key
 from flyer.link.url import LinkUrl, parse_link_url
 from flyer.mapping.feedback import PlatformFeedback
@@ -72,6 +73,9 @@ FAILSAFE_ACTIONS = {
 }
 
 
+# Phases in which the tick reads the vehicle's datagrams itself (FEW_WAKEUPS, a UDP
+# link): flying, where nothing waits on an answer (arming and the takeoff come before).
+TICK_READS_LINK = frozenset({Phase.STEER, Phase.CLIMB})
 HEARTBEAT_WAIT_S = 2.5  # an accepted mode change or arming shows within a heartbeat or two
 
 
@@ -169,6 +173,7 @@ class Daemon:
         # head's before the gimbal
         self._tick_paddle_port: DevicePort | None = None
         self._tick_head_port: DevicePort | None = None
+        self._tick_link: MavlinkEndpoint | None = None  # the vehicle link, when the tick reads it
         self._feedback_last_s = math.nan
         self.last_command: VelocityCommand | None = None
         self.phase = Phase.WAITING
@@ -409,6 +414,9 @@ class Daemon:
         try:
             await self._tick_forever(timer, period_s, max_age_s, no_paddles, px4)
         finally:
+            link, self._tick_link = self._tick_link, None
+            if link is not None:  # the loop reads it again (shutdown, the params' restore)
+                link.own_reads(False)
             if timer is not None:
                 timer.close()
 
@@ -421,13 +429,22 @@ class Daemon:
         controller = self.controller
         paddle_port, head_port = self._tick_paddle_port, self._tick_head_port
         deadline = last_s = time.monotonic()
+        link_ownable = self.FEW_WAKEUPS and s.endpoint.can_own_reads
+        link: MavlinkEndpoint | None = None  # the vehicle link while the tick reads it
         while True:
+            if link is not None:
+                link.drain()  # the vehicle's telemetry since the last tick, before the inputs
             if paddle_port is not None:
                 paddle_port.drain()  # what the paddles sent since the last tick
             now_s = time.monotonic()
             dt_s, last_s = now_s - last_s, now_s
             self._enter(self._decide_phase())
             phase = self.phase
+            if link_ownable and (link is not None) != (phase in TICK_READS_LINK):
+                # flying: the tick reads the vehicle's datagrams itself; otherwise (the
+                # start, the takeoff's commands, the stop) the loop, answers at once
+                link = self._tick_link = s.endpoint if link is None else None
+                s.endpoint.own_reads(link is not None)
             if self.turn_authority and self.params is not None:
                 controller.authority = self.params.authority  # new after each limits read
             out = controller.step(

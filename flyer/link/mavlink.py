@@ -11,7 +11,9 @@ TCP-client and serial endpoints reconnect by themselves while `run()` is running
 The hot path (docs/performance.md): frames are cut and checked by `flyer.link.frames`
 and decoded only when a field is read (records and GCS forwarding take the raw bytes of
 every packet); the setpoint is packed by `flyer.link.fastpack`; a UDP socket is drained
-of every waiting datagram in one wake-up of the loop. `FAST_CODEC = False` (a subclass,
+of every waiting datagram in one wake-up of the loop, or never wakes the loop at all
+while an owner reads it (`own_reads`: the control tick, as it reads its devices).
+`FAST_CODEC = False` (a subclass,
 as the benchmark's baseline does) is pymavlink's own pack and parse and asyncio's
 datagram transport, as before.
 """
@@ -20,8 +22,10 @@ from __future__ import annotations
 
 import asyncio
 import contextlib
+import platform
 import socket
 import struct
+import sys
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -432,6 +436,32 @@ class MavlinkEndpoint:
     def _datagram_from(self, data: bytes, addr: tuple[Any, ...]) -> None:
         self._feed(data, udp_from=addr)
 
+    # ------------------------------------------------------ reads by an owner
+    @property
+    def can_own_reads(self) -> bool:
+        """Whether `own_reads` can take this link from the loop (a UDP link on the fast
+        path, open)."""
+        return isinstance(self._transport, _DatagramSocket)
+
+    def own_reads(self, owned: bool) -> bool:
+        """Owned: the loop stops waking for this link's datagrams; the owner (the control
+        tick) calls `drain()` each period and every datagram keeps the kernel's arrival
+        time. Only a UDP link on the fast path can be owned: False otherwise (the loop
+        goes on reading it, the owner's `drain()` does nothing). False gives it back."""
+        transport = self._transport
+        if not isinstance(transport, _DatagramSocket):
+            return False
+        transport.set_owned(owned)
+        return owned
+
+    def drain(self) -> int:
+        """What an owned link received since the last drain, handled now; how many
+        datagrams."""
+        transport = self._transport
+        if isinstance(transport, _DatagramSocket):
+            return transport.drain_owned()
+        return 0
+
 
 def _why(exc: OSError) -> str:
     """An OS error as a person reads it."""
@@ -465,6 +495,13 @@ async def _udp_socket(
     return sock
 
 
+# SO_TIMESTAMPNS (= SCM_TIMESTAMPNS) of Linux's asm-generic/socket.h: the socket module
+# does not name it. Not on other systems (and other values on a few CPUs): stamped at read.
+_SO_TIMESTAMPNS: int | None = 35 if sys.platform.startswith("linux") and platform.machine() in (
+    "x86_64", "aarch64", "armv7l", "i686", "riscv64") else None  # fmt: skip
+_TIMESPEC = struct.Struct("=qq")
+
+
 class _DatagramSocket:
     """A UDP socket read in batches: one wake-up of the loop takes every datagram that
     waits (up to `MAX_BATCH`), where asyncio's datagram transport takes one per wake-up.
@@ -472,6 +509,9 @@ class _DatagramSocket:
     and counted (a setpoint queued behind it would only arrive stale)."""
 
     MAX_BATCH = 64
+    # An owner's drain takes at most this many datagrams (what a tick may hold the loop
+    # for; the rest waits in the kernel for the next one).
+    MAX_OWNER_BATCH = 1024
 
     def __init__(
         self, endpoint: MavlinkEndpoint, sock: socket.socket, loop: asyncio.AbstractEventLoop
@@ -482,7 +522,63 @@ class _DatagramSocket:
         self._fd = sock.fileno()
         self.send = sock.send  # connected (udpout) only
         self._sendto = sock.sendto
+        self._owned = False
+        self._stamps = False  # the kernel stamps each datagram's arrival (SO_TIMESTAMPNS)
         loop.add_reader(self._fd, self._drain)
+
+    def set_owned(self, owned: bool) -> None:
+        """Owned: the loop never wakes for this socket, its owner calls `drain_owned()`
+        (the control tick, `Daemon.FEW_WAKEUPS`); each datagram keeps the kernel's own
+        arrival time, so waiting in the socket until the owner reads does not age it."""
+        if owned == self._owned or self._fd < 0:
+            return
+        self._owned = owned
+        if owned:
+            self._loop.remove_reader(self._fd)
+            if not self._stamps and _SO_TIMESTAMPNS is not None:
+                try:
+                    self._sock.setsockopt(socket.SOL_SOCKET, _SO_TIMESTAMPNS, 1)
+                    self._stamps = True
+                except OSError:
+                    pass  # stamped at the read instead
+        else:
+            self._loop.add_reader(self._fd, self._drain)
+
+    def drain_owned(self) -> int:
+        """Every datagram waiting now (up to MAX_OWNER_BATCH), fed in order, each with its
+        arrival time; the number read."""
+        if not self._owned or self._fd < 0:
+            return 0
+        ep = self._endpoint
+        recvmsg = self._sock.recvmsg
+        batch = []
+        for _ in range(self.MAX_OWNER_BATCH):
+            try:
+                batch.append(recvmsg(65536, 64))
+            except (BlockingIOError, InterruptedError):
+                break
+            except OSError:
+                ep.stats.send_errors += 1  # ICMP port unreachable, as in _drain
+        if not batch:
+            return 0
+        now_s = time.monotonic()
+        # the kernel's stamps are CLOCK_REALTIME: to monotonic by the offset now
+        offset_s = time.time() - now_s
+        own_hook = type(ep)._datagram_from is not MavlinkEndpoint._datagram_from
+        feed = ep._feed
+        for data, anc, _flags, addr in batch:
+            t_rx_s = now_s
+            for level, kind, raw in anc:
+                if level == socket.SOL_SOCKET and kind == _SO_TIMESTAMPNS and len(raw) >= 16:
+                    sec, nsec = _TIMESPEC.unpack_from(raw)
+                    t_s = sec + nsec * 1e-9 - offset_s
+                    if now_s - 5.0 < t_s <= now_s:  # a wall clock stepped meanwhile: now
+                        t_rx_s = t_s
+            if own_hook:
+                ep._datagram_from(data, addr)
+            else:
+                feed(data, addr, t_rx_s)
+        return len(batch)
 
     def sendto(self, data: bytes, addr: tuple[Any, ...]) -> None:
         self._sendto(data, addr)
@@ -528,7 +624,8 @@ class _DatagramSocket:
     def close(self) -> None:
         if self._fd >= 0:
             with contextlib.suppress(Exception):
-                self._loop.remove_reader(self._fd)
+                if not self._owned:
+                    self._loop.remove_reader(self._fd)
             self._fd = -1
             self._sock.close()
 

@@ -52,7 +52,13 @@ async def test_sim_devices_fly_through_every_device_path(fly, make_config, monke
     await flight.until(lambda: d.phase == Phase.STEER, 20, "steering")
     t_steer = time.monotonic()
     await flight.until(lambda: time.monotonic() - t_steer > 3.0, 10, "3 s of steering")
+    # steering, the tick reads the vehicle's datagrams too (the loop never wakes for
+    # them) and the state it steers on is still the vehicle's newest
+    link = d.session.endpoint
+    assert (d._tick_link is link and link._transport._owned) == few_wakeups
+    assert time.monotonic() - d.session.telemetry_t_s < 0.5
     summary = await flight.finish()
+    assert d._tick_link is None and not getattr(link._transport, "_owned", False)
     dev = summary["devices"]
 
     # The paddles came through the pty, every frame the fake Birdly wrote (a few still in

@@ -205,3 +205,50 @@ async def test_the_setpoint_arrives_the_same_either_path(cls):
     finally:
         await a.close()
         await b.close()
+
+
+async def test_an_owned_udp_link_never_wakes_the_loop_and_keeps_each_arrival_time():
+    import socket
+    import time
+
+    got = []
+    a = _endpoint("udpin:127.0.0.1:0", got, sysid=1)
+    await a.open()
+    codec = mav.MAVLink(None, srcSystem=1, srcComponent=1)
+    frames = [codec.gps_raw_int_encode(k, 3, 1, 2, 3, 4, 5, 6, 7, 8).pack(codec) for k in range(6)]
+    try:
+        assert a.can_own_reads and a.own_reads(True)
+        with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
+            sent_s = []
+            for f in frames:
+                sent_s.append(time.monotonic())
+                s.sendto(f, ("127.0.0.1", a.local_port))
+                await asyncio.sleep(0.02)  # the loop runs: it must not read them
+            assert got == []
+            drained_s = time.monotonic()
+            assert a.drain() == 6
+            assert a.drain() == 0  # nothing left
+            assert [m.get_msgbuf() for m, _t in got] == frames  # whole, in order
+            times = [t for _m, t in got]
+            # each datagram's own arrival (the kernel's stamp), not the drain's clock read
+            assert all(t0 <= t <= drained_s for t0, t in zip(sent_s, times, strict=True))
+            assert times == sorted(times) and times[-1] - times[0] >= 0.08
+            assert a.own_reads(False) is False  # given back: the loop reads again
+            s.sendto(frames[0], ("127.0.0.1", a.local_port))
+            await _until(lambda: len(got) == 7)
+            assert a.drain() == 0
+    finally:
+        await a.close()
+
+
+async def test_a_link_on_asyncio_transports_cannot_be_owned():
+    got = []
+    a = _Baseline(parse_link_url("udpin:127.0.0.1:0"), source_system=1, source_component=1,
+                  on_message=lambda m, t: got.append(m))  # fmt: skip
+    await a.open()
+    try:
+        assert not a.can_own_reads
+        assert a.own_reads(True) is False  # the loop goes on reading it
+        assert a.drain() == 0
+    finally:
+        await a.close()
