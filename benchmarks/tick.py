@@ -60,6 +60,12 @@ def paddle_latency_s(used: list[Any], writes: list[Any]) -> list[float]:
     return out
 
 
+def _thread_pct(w: dict[str, Any], name: str) -> float:
+    """A thread's CPU over a window, % of a core (NaN where the run did not split it)."""
+    cpu_s = (w.get("thread_cpu_s") or {}).get(name)
+    return 100.0 * cpu_s / w["wall_s"] if cpu_s is not None else math.nan
+
+
 def summarise(out: dict[str, Any]) -> dict[str, Any]:
     """One run's figures: per-window percentiles -> median and spread."""
     ws = out.get("windows") or []
@@ -85,6 +91,10 @@ def summarise(out: dict[str, Any]) -> dict[str, Any]:
         "command_age_p50_ms": runs([_ms(w["age_s"], 50) for w in ws]),
         "command_age_p99_ms": runs([_ms(w["age_s"], 99) for w in ws]),
         "cpu_pct": runs([100.0 * w["cpu_s"] / w["wall_s"] for w in ws], 3),
+        # of cpu_pct, by thread: the loop's (everything flyer does but the records) and
+        # the recorder's writer
+        "cpu_main_thread_pct": runs([_thread_pct(w, "MainThread") for w in ws], 3),
+        "cpu_records_thread_pct": runs([_thread_pct(w, "flyer-records") for w in ws], 3),
         "cpu_sys_pct": runs([100.0 * w.get("cpu_sys_s", math.nan) / w["wall_s"] for w in ws], 3),
         "wakeups_per_s": runs([w.get("context_switches", math.nan) / w["wall_s"] for w in ws], 1),
         "own_work_decide_p99_ms": runs([_ms(w.get("decide_s") or [], 99) for w in ws]),
