@@ -37,7 +37,8 @@ MEASURES = (("cpu_pct", "cpu_30hz_pct"), ("own_work_p99_ms", "own_work_p99_ms"),
             ("own_work_send_p99_ms", "own_work_send_p99_ms"),
             ("cpu_sys_pct", "cpu_sys_30hz_pct"),
             ("cpu_main_thread_pct", "cpu_main_thread_30hz_pct"),
-            ("cpu_records_thread_pct", "cpu_records_thread_30hz_pct"), ("wakeups_per_s", "wakeups_per_s"),
+            ("cpu_records_thread_pct", "cpu_records_thread_30hz_pct"),
+            ("wakeups_per_s", "wakeups_per_s"),
             ("paddle_to_setpoint_p50_ms", "paddle_to_setpoint_p50_ms"),
             ("paddle_to_setpoint_p99_ms", "paddle_to_setpoint_p99_ms"))  # fmt: skip
 # (ratio name, numerator setup, denominator setup, measure)

@@ -132,9 +132,11 @@ class Daemon:
     """flyer's ground station for one vehicle."""
 
     # Fewer wake-ups (issue 13): the tick reads the paddle and head ports itself (what is
-    # waiting, when it needs it) and sends the platform's frame from its own wake-up.
-    # False: the pattern before issue 13 (a reader wake-up per device chunk, a feedback
-    # timer of its own), kept as the bench's baseline (benchmarks.flyer_proc --wakeups old).
+    # waiting, when it needs it) and sends the platform's frame from its own wake-up;
+    # flying (TICK_READS_LINK), it reads the vehicle's UDP datagrams too.
+    # False: the pattern before issue 13 (a reader wake-up per device chunk and per
+    # telemetry batch, a feedback timer of its own), kept as the bench's baseline
+    # (benchmarks.flyer_proc --wakeups old).
     FEW_WAKEUPS: ClassVar[bool] = True
     # The deadline in one wake-up (flyer.clock.DeadlineTimer) rather than sleep_until's
     # early wake-up and fine sleep. None: only under SCHED_FIFO (`--realtime` granted). On
