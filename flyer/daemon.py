@@ -434,11 +434,11 @@ class Daemon:
         link_ownable = self.FEW_WAKEUPS and s.endpoint.can_own_reads
         link: MavlinkEndpoint | None = None  # the vehicle link while the tick reads it
         while True:
-            if link is not None:
-                link.drain()  # the vehicle's telemetry since the last tick, before the inputs
             if paddle_port is not None:
                 paddle_port.drain()  # what the paddles sent since the last tick
             now_s = time.monotonic()
+            if link is not None:  # the vehicle's telemetry since the last tick, as of now_s
+                link.drain(now_s)
             dt_s, last_s = now_s - last_s, now_s
             self._enter(self._decide_phase())
             phase = self.phase
@@ -496,6 +496,13 @@ class Daemon:
                 deadline = time.monotonic() + period_s
             await self._wait_deadline(timer, deadline)
             self.tick_lateness.add(time.monotonic() - deadline)
+
+    def read_link(self, now_s: float) -> None:
+        """What the vehicle sent, handled now, while the tick reads the link itself (the
+        view, between ticks, wants the newest telemetry as of `now_s`)."""
+        link = self._tick_link
+        if link is not None:
+            link.drain(now_s)
 
     async def _wait_deadline(self, timer: DeadlineTimer | None, deadline_s: float) -> None:
         """Until the next tick's deadline: one wake-up on the timerfd, or sleep_until's

@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import asyncio
 import contextlib
+import math
 import platform
 import socket
 import struct
@@ -454,12 +455,12 @@ class MavlinkEndpoint:
         transport.set_owned(owned)
         return owned
 
-    def drain(self) -> int:
-        """What an owned link received since the last drain, handled now; how many
-        datagrams."""
+    def drain(self, look_s: float | None = None) -> int:
+        """What an owned link received since the last drain, handled now, each datagram
+        stamped at its arrival but not after `look_s` (the caller's now); how many."""
         transport = self._transport
         if isinstance(transport, _DatagramSocket):
-            return transport.drain_owned()
+            return transport.drain_owned(look_s)
         return 0
 
 
@@ -523,6 +524,7 @@ class _DatagramSocket:
         self.send = sock.send  # connected (udpout) only
         self._sendto = sock.sendto
         self._owned = False
+        self._looked_s = -math.inf  # the owner's newest look (drain_owned)
         self._stamps = False  # the kernel stamps each datagram's arrival (SO_TIMESTAMPNS)
         loop.add_reader(self._fd, self._drain)
 
@@ -535,6 +537,9 @@ class _DatagramSocket:
         self._owned = owned
         if owned:
             self._loop.remove_reader(self._fd)
+            # what waits now the loop has not read yet: it would have been stamped at its
+            # read, so it counts as arriving from now on, as then
+            self._looked_s = time.monotonic()
             if not self._stamps and _SO_TIMESTAMPNS is not None:
                 try:
                     self._sock.setsockopt(socket.SOL_SOCKET, _SO_TIMESTAMPNS, 1)
@@ -544,9 +549,17 @@ class _DatagramSocket:
         else:
             self._loop.add_reader(self._fd, self._drain)
 
-    def drain_owned(self) -> int:
+    def drain_owned(self, look_s: float | None = None) -> int:
         """Every datagram waiting now (up to MAX_OWNER_BATCH), fed in order, each with its
-        arrival time; the number read."""
+        arrival time; the number read. `look_s`: the caller's time of this look (the
+        tick's now), else now. A datagram's time is the kernel's stamp, kept between the
+        previous look and this one: after the previous (it was not there yet; the kernel
+        stamps a few microseconds before the socket holds it) and not after this one (the
+        caller's inputs are as of `look_s`)."""
+        if look_s is None:
+            look_s = time.monotonic()
+        not_before_s = self._looked_s + 1e-6
+        self._looked_s = max(self._looked_s, look_s)
         if not self._owned or self._fd < 0:
             return 0
         ep = self._endpoint
@@ -567,13 +580,13 @@ class _DatagramSocket:
         own_hook = type(ep)._datagram_from is not MavlinkEndpoint._datagram_from
         feed = ep._feed
         for data, anc, _flags, addr in batch:
-            t_rx_s = now_s
+            t_rx_s = look_s
             for level, kind, raw in anc:
                 if level == socket.SOL_SOCKET and kind == _SO_TIMESTAMPNS and len(raw) >= 16:
                     sec, nsec = _TIMESPEC.unpack_from(raw)
                     t_s = sec + nsec * 1e-9 - offset_s
                     if now_s - 5.0 < t_s <= now_s:  # a wall clock stepped meanwhile: now
-                        t_rx_s = t_s
+                        t_rx_s = min(max(t_s, not_before_s), look_s)
             if own_hook:
                 ep._datagram_from(data, addr)
             else:

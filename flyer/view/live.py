@@ -26,6 +26,9 @@ def attach_live_view(
         return rec.unix_s(t_s) if rec is not None else t_s + offset_s
 
     def frame(now_s: float, t_unix_s: float, seq: int) -> dict[str, Any]:
+        read_link = getattr(daemon, "read_link", None)
+        if read_link is not None:  # steering, the tick reads the link: the newest as of now
+            read_link(now_s)
         progress = course_progress() if course_progress is not None else None
         return live_frame(daemon, now_s, t_unix_s, seq, progress)
 
