@@ -78,6 +78,7 @@ TARGETS: list[tuple[str, float, str]] = [
     ("ratio_view_ws3_over_none_p99", view.RATIO_LIMIT, "<="),
     ("ratio_view_pages3_over_none_p99", view.RATIO_LIMIT, "<="),
     ("ratio_view_pages3_niced_over_none_p99", view.RATIO_LIMIT, "<="),
+    ("ratio_view_pages3_rt_over_none_rt_p99", view.RATIO_LIMIT, "<="),
 ]
 
 

@@ -6,7 +6,10 @@ Conditions, interleaved run by run so that the machine's drift falls on all alik
 - `pages3`: three real pages in Debian's headless chromium (pilot, operator, pilot) on
   the same machine, rendering with SwiftShader: the browser's load on the 2 cores is in;
 - `pages3_niced`: the same browser started with `nice 19`, as docs/view.md advises for a
-  rig whose one laptop runs flyer and the screen's browser.
+  rig whose one laptop runs flyer and the screen's browser;
+- `none_rt` and `pages3_rt`: `none` and `pages3` with flyer under `--realtime`
+  (SCHED_FIFO; the browser at the normal policy), the rig's other answer: the kernel
+  gives the tick its core the moment it wakes, whatever the browser is drawing.
 
 Figures: the tick's jitter p99 per condition (median over runs of each run's p99 over
 all its ticks),
@@ -26,9 +29,11 @@ from benchmarks.tick import summarise
 RATIO_LIMIT = 1.10
 
 
-def _one(kind: str, clients: int, nice: int, windows: int, window_s: float, wait_steer: bool
-         ) -> dict[str, Any]:  # fmt: skip
+def _one(kind: str, clients: int, nice: int, realtime: bool, windows: int, window_s: float,
+         wait_steer: bool) -> dict[str, Any]:  # fmt: skip
     extra = ["--view-clients", str(clients), "--view-kind", kind, "--view-nice", str(nice)]
+    if realtime:
+        extra.append("--realtime")
     out = run_flyer(30.0, windows, window_s, wait_steer=wait_steer, extra_args=extra)
     fig = summarise(out)
     # p99 over every tick of the run (a few hundred), not per 5 s window (its 2nd largest)
@@ -37,22 +42,31 @@ def _one(kind: str, clients: int, nice: int, windows: int, window_s: float, wait
     fig["view"] = out.get("view")
     fig["view_clients"] = out.get("view_clients")
     fig["view_overlap"] = out.get("view_overlap")
+    fig["realtime"] = (out.get("setup") or {}).get("realtime")
     return fig
 
 
 def measure(rounds: int, windows: int, window_s: float, wait_steer: bool,
             browser: bool, log: Any) -> dict[str, Any]:  # fmt: skip
-    conditions = [("none", "ws", 0, 0), ("ws3", "ws", 3, 0)]
+    # (name, client kind, clients, the browser's nice, flyer --realtime, the condition
+    # its ratio is taken against)
+    conditions = [("none", "ws", 0, 0, False, ""), ("ws3", "ws", 3, 0, False, "none")]
     if browser and shutil.which("chromium"):
-        conditions += [("pages3", "chromium", 3, 0), ("pages3_niced", "chromium", 3, 19)]
+        conditions += [("pages3", "chromium", 3, 0, False, "none"),
+                       ("pages3_niced", "chromium", 3, 19, False, "none"),
+                       ("none_rt", "ws", 0, 0, True, ""),
+                       ("pages3_rt", "chromium", 3, 0, True, "none_rt")]  # fmt: skip
     per: dict[str, list[dict[str, Any]]] = {c[0]: [] for c in conditions}
+    against = {c[0]: c[5] for c in conditions}
     for r in range(rounds):
-        for name, kind, n, nice in conditions:
+        for name, kind, n, nice, rt, _against in conditions:
             log(f"view: {name}, round {r + 1}/{rounds} ...")
-            per[name].append(_one(kind, n, nice, windows, window_s, wait_steer))
+            per[name].append(_one(kind, n, nice, rt, windows, window_s, wait_steer))
     figures: dict[str, Any] = {}
     details: dict[str, Any] = {"conditions": [c[0] for c in conditions],
-                               "browser": "pages3" in per}  # fmt: skip
+                               "browser": "pages3" in per,
+                               "realtime_granted": [f.get("realtime") for f in
+                                                    per.get("none_rt", [])]}  # fmt: skip
     for name, figs in per.items():
         vals = [f["pooled_p99_ms"] for f in figs]
         figures[f"view_{name}_jitter_p99_ms"] = runs(vals)
@@ -63,7 +77,7 @@ def measure(rounds: int, windows: int, window_s: float, wait_steer: bool,
             "cpu_pct": f["cpu_pct"], "view": f["view"], "view_clients": f["view_clients"],
             "view_overlap": f["view_overlap"],
         } for f in figs]  # fmt: skip
-        if name != "none":
+        if against[name]:
             sent = [sum(f["view_clients"]["frames"]) for f in figs if f["view_clients"]]
             figures[f"view_{name}_frames_received"] = runs(sent)
             dropped = [f["view"]["frames_dropped"] for f in figs if f["view"]]
@@ -74,10 +88,11 @@ def measure(rounds: int, windows: int, window_s: float, wait_steer: bool,
             hit = [f["view_overlap"]["delayed_by_push"] for f in figs if f["view_overlap"]]
             figures[f"view_{name}_ticks_delayed_by_push"] = runs(hit)
     for name in per:  # paired by round: each ratio from runs next to each other
-        if name == "none":
+        base = against[name]
+        if not base:
             continue
         ratios = [a["pooled_p99_ms"] / b["pooled_p99_ms"]
-                  for a, b in zip(per[name], per["none"], strict=True)
+                  for a, b in zip(per[name], per[base], strict=True)
                   if a["pooled_p99_ms"] and b["pooled_p99_ms"]]
-        figures[f"ratio_view_{name}_over_none_p99"] = runs(ratios)
+        figures[f"ratio_view_{name}_over_{base}_p99"] = runs(ratios)
     return {"figures": figures, "details": details}

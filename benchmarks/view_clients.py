@@ -84,9 +84,13 @@ def main() -> None:
     ap.add_argument("--nice", type=int, default=0, help="lower this process's priority "
                     "(and the browser's: its children inherit it)")
     a = ap.parse_args()
-    if a.nice:
-        import os
+    import os
 
+    # Started by a daemon under --realtime, this process would inherit SCHED_FIFO: the
+    # pages are the rig's browser, which runs at the normal policy.
+    if hasattr(os, "sched_setscheduler") and os.sched_getscheduler(0) != os.SCHED_OTHER:
+        os.sched_setscheduler(0, os.SCHED_OTHER, os.sched_param(0))
+    if a.nice:
         os.nice(a.nice)
     out = asyncio.run(_ws(a.port, a.n)) if a.kind == "ws" else _chromium(a.port, a.n)
     print(json.dumps(out), flush=True)

@@ -92,6 +92,11 @@ def cmd_run(args: argparse.Namespace) -> int:
         (flog.info if rt.granted else flog.warning)(
             "real-time scheduling", granted=rt.granted, detail=rt.detail)
     flog.info("event loop", loop=loop_name)
+    local_view = view_at is not None and view_at[0] in ("127.0.0.1", "localhost", "::1")
+    if local_view and not args.realtime:
+        # its browser is on this machine too, and takes the cores from the tick
+        flog.info("view on this machine: with its browser here too, --realtime keeps "
+                  "the tick on time (docs/view.md)")
     freeze_startup_objects()
 
     async def main() -> dict[str, Any]:

@@ -184,3 +184,16 @@ def test_run_with_a_view_port_in_use_is_one_line_and_exit_2(tmp_path, capsys):
     assert code == 2
     assert f"--view 127.0.0.1:{port}: cannot listen" in err and "Traceback" not in err
     assert main(["run", "--config", str(cfg), "--view", "nohost:"]) == 2
+
+
+def test_a_view_on_this_machine_without_realtime_points_to_it_once(tmp_path, capsys):
+    # its browser shares the cores with the tick: --realtime is the answer (docs/view.md)
+    cfg = tmp_path / "sim.yaml"
+    cfg.write_text("vehicle: {link: sim}\nrecords: {enabled: false}\nlogging: {level: info}\n")
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        s.listen()
+        port = s.getsockname()[1]  # in use: the run stops at the view's listen
+        assert main(["run", "--config", str(cfg), "--view", f"127.0.0.1:{port}"]) == 2
+    out, err = capsys.readouterr()
+    assert (out + err).count("--realtime keeps the tick on time") == 1
