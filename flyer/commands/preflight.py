@@ -12,7 +12,6 @@ from __future__ import annotations
 import argparse
 import asyncio
 import json
-import signal
 import sys
 import time
 from pathlib import Path
@@ -48,34 +47,6 @@ def register(sub: Any) -> None:
     pf.set_defaults(handler=cmd_preflight)
 
 
-async def _interruptible(work: Any) -> Any:
-    """`work`, with Ctrl-C always an interruption: asyncio.run only raises
-    KeyboardInterrupt if the cancel it sends reaches the top, and a wait inside the
-    observation (a timeout, a TaskGroup) may take it as its own end and go on to a verdict."""
-    loop = asyncio.get_running_loop()
-    task = asyncio.current_task()
-    assert task is not None
-    interrupted = False
-
-    def on_sigint() -> None:
-        nonlocal interrupted
-        interrupted = True
-        task.cancel()
-
-    loop.add_signal_handler(signal.SIGINT, on_sigint)
-    try:
-        result = await work
-    except asyncio.CancelledError:
-        if interrupted:
-            raise KeyboardInterrupt from None
-        raise
-    finally:
-        loop.remove_signal_handler(signal.SIGINT)
-    if interrupted:
-        raise KeyboardInterrupt
-    return result
-
-
 def cmd_preflight(args: argparse.Namespace) -> int:
     cfg = load_or_report(args.config)
     if cfg is None:
@@ -98,9 +69,10 @@ def cmd_preflight(args: argparse.Namespace) -> int:
 
     say(f"preflight of {args.config}: a few seconds")
     try:
-        obs = asyncio.run(_interruptible(observe(cfg, say, wait_s=args.wait_s,
-                                                 devices_s=args.devices_s,
-                                                 apply_params=args.apply_params)))  # fmt: skip
+        # Ctrl-C: asyncio.run cancels observe(), which raises it, and asyncio.run turns
+        # that into KeyboardInterrupt
+        obs = asyncio.run(observe(cfg, say, wait_s=args.wait_s, devices_s=args.devices_s,
+                                  apply_params=args.apply_params))  # fmt: skip
         checks = run_checks(cfg, obs)
     except KeyboardInterrupt:  # Ctrl-C: no verdict is a failure, never READY (exit 0)
         print(INTERRUPTED)

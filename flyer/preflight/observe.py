@@ -84,7 +84,8 @@ async def observe(
     devices_s: float = 6.0,
     apply_params: bool = False,
 ) -> Observation:
-    """Everything `flyer preflight` judges. Never raises for a link or a device."""
+    """Everything `flyer preflight` judges. Never raises for a link or a device; a
+    cancel of the calling task is raised (CancelledError), whenever it comes."""
     obs = Observation(budget_warnings=budget_warnings(cfg))
     try:
         async with asyncio.TaskGroup() as tg:
@@ -99,6 +100,12 @@ async def observe(
         pass
     except* LinkError as group:  # the embedded vehicle's own (its sim.signing_key_file)
         obs.link_error = "; ".join(dict.fromkeys(str(e) for e in _leaves(group)))
+    # A cancel (Ctrl-C: asyncio.run cancels this task) that came while the group wound
+    # down after _Done, or together with a link's error, ended in the group without a
+    # CancelledError: it is still pending, and the caller's, never the start of a verdict.
+    task = asyncio.current_task()
+    if task is not None and task.cancelling():
+        raise asyncio.CancelledError
     return obs
 
 

@@ -1,39 +1,84 @@
 """`flyer preflight`'s exit status when it cannot give a verdict: Ctrl-C and a defect of
 ours are a failure (2) with one line, never READY (0) and never a traceback."""
 
+import asyncio
 import os
 import signal
 import subprocess
 import sys
 from pathlib import Path
 
+import pytest
 import yaml
 
 import flyer.preflight.checks as checks_module
+import flyer.preflight.observe as observe_module
 from flyer.cli import main
+from flyer.commands.preflight import INTERRUPTED
+from flyer.link.mavlink import LinkError
 
 ROOT = Path(__file__).resolve().parents[2]
 SIM_YAML = str(ROOT / "configs" / "sim.yaml")
 
 
-def test_ctrl_c_while_it_listens_is_no_verdict_and_exit_2():
+def _config(tmp_path, base=SIM_YAML, **sections):
+    """`base` with each section's keys replaced (one level deep), as a file."""
+    data = yaml.safe_load(Path(base).read_text())
+    for section, values in sections.items():
+        data[section] = {**(data.get(section) or {}), **values}
+    path = tmp_path / "flyer.yaml"
+    path.write_text(yaml.safe_dump(data))
+    return str(path)
+
+
+def _ctrl_c(argv, *when, merged=False):
+    """`python -m flyer *argv`, SIGINT once a line of its progress (stderr, or the merged
+    output) contains one of `when` (any case): (exit status, stdout, stderr), the lines
+    read included."""
     env = {**os.environ, "PYTHONUNBUFFERED": "1"}
     proc = subprocess.Popen(
-        [sys.executable, "-m", "flyer", "preflight", "--config", SIM_YAML, "--wait-s", "60"],
-        cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
+        [sys.executable, "-m", "flyer", *argv], cwd=ROOT, stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT if merged else subprocess.PIPE, text=True, env=env)
+    seen = []
     try:
-        assert proc.stderr is not None
-        for line in proc.stderr:  # the progress line says it is listening: Ctrl-C now
-            if "link: listening" in line:
+        stream = proc.stdout if merged else proc.stderr
+        assert stream is not None
+        for line in stream:
+            seen.append(line)
+            if any(w.lower() in line.lower() for w in when):
                 break
         proc.send_signal(signal.SIGINT)
         out, err = proc.communicate(timeout=60)
     finally:
         if proc.poll() is None:
             proc.kill()
-    assert proc.returncode == 2, (out, err)
-    assert "INTERRUPTED: nothing verified" in out
-    assert "READY" not in out and "Traceback" not in out + err
+    if merged:
+        return proc.returncode, "".join(seen) + out, ""
+    return proc.returncode, out, "".join(seen) + err
+
+
+# (config, its changes, the progress line that says it waits): each wait made long
+# (60 s or more) so that the SIGINT surely lands in it, whatever the machine's load
+WAITS = {
+    "no heartbeat yet": (SIM_YAML, {"vehicle": {"link": "udpout:127.0.0.1:9"}},
+                         "link: listening"),
+    "the estimator not ready": (SIM_YAML, {"sim": {"ekf_ready_s": 120}},
+                                "asking version, parameters"),
+    "the devices watched": (str(ROOT / "configs" / "sim-devices.yaml"), {},
+                            "paddles: move BOTH paddles"),
+}
+
+
+@pytest.mark.parametrize("wait", list(WAITS))
+def test_ctrl_c_while_it_waits_is_no_verdict_and_exit_2(tmp_path, wait):
+    base, sections, when = WAITS[wait]
+    cfg = _config(tmp_path, base, **sections)
+    status, out, err = _ctrl_c(
+        ["preflight", "--config", cfg, "--wait-s", "60", "--devices-s", "60"], when)
+    assert when in err, err  # it did wait there
+    assert status == 2, (out, err)
+    assert out.splitlines() == [INTERRUPTED], out
+    assert "Traceback" not in err
 
 
 def test_an_unexpected_error_in_the_checks_is_one_line_and_exit_2(monkeypatch, capsys):
@@ -62,36 +107,16 @@ def test_ctrl_c_in_the_checks_is_no_verdict(monkeypatch, capsys):
 
 def test_run_still_lands_and_exits_0_on_ctrl_c(tmp_path):
     """`flyer run`'s Ctrl-C is its normal end (it lands the session, exit 0): unchanged."""
-    data = yaml.safe_load(Path(SIM_YAML).read_text())
-    data["records"] = {"enabled": False}
-    cfg = tmp_path / "sim.yaml"
-    cfg.write_text(yaml.safe_dump(data))
-    env = {**os.environ, "PYTHONUNBUFFERED": "1"}
-    proc = subprocess.Popen(
-        [sys.executable, "-m", "flyer", "run", "--config", str(cfg), "--duration", "120"],
-        cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, env=env)
-    try:
-        assert proc.stdout is not None
-        seen = []
-        for line in proc.stdout:
-            seen.append(line)
-            if "heartbeat" in line.lower() or "connected" in line.lower():
-                break
-        proc.send_signal(signal.SIGINT)
-        out, _ = proc.communicate(timeout=60)
-    finally:
-        if proc.poll() is None:
-            proc.kill()
-    assert proc.returncode == 0, "".join(seen) + out
+    cfg = _config(tmp_path, records={"enabled": False})
+    status, out, _ = _ctrl_c(["run", "--config", cfg, "--duration", "120"], "heartbeat",
+                             "connected", merged=True)  # fmt: skip
+    assert status == 0, out
     assert "Traceback" not in out
 
 
 def test_a_missing_sim_key_file_is_one_line_at_load_exit_2(tmp_path, capsys):
-    data = yaml.safe_load(Path(SIM_YAML).read_text())
-    data["sim"]["signing_key_file"] = str(tmp_path / "vehicle.key")  # not there
-    cfg = tmp_path / "sim.yaml"
-    cfg.write_text(yaml.safe_dump(data))
-    status = main(["preflight", "--config", str(cfg)])
+    cfg = _config(tmp_path, sim={"signing_key_file": str(tmp_path / "vehicle.key")})  # not there
+    status = main(["preflight", "--config", cfg])
     err = capsys.readouterr().err
     assert status == 2
     assert f"sim.signing_key_file: {tmp_path / 'vehicle.key'}: not there" in err
@@ -110,3 +135,70 @@ async def test_a_key_file_gone_after_load_is_the_link_line_not_a_group(tmp_path)
     obs = await observe(cfg, lambda text: None, wait_s=2, devices_s=0.2)
     link = {c.name: c for c in run_checks(cfg, obs)}["link"]
     assert link.status == "FAIL" and gone in link.reason and "cannot read" in link.reason
+
+
+async def _cancelled_observe(monkeypatch, fake_vehicle, ready: asyncio.Event) -> object:
+    """observe() with `fake_vehicle` for its vehicle side and no device: cancelled once
+    `ready` is set (as asyncio.run cancels it on Ctrl-C); what it then raised or returned."""
+    from flyer.config import load_config
+
+    async def no_devices(cfg, window_s, say):
+        return []
+
+    monkeypatch.setattr(observe_module, "_vehicle", fake_vehicle)
+    monkeypatch.setattr(observe_module, "observe_devices", no_devices)
+    task = asyncio.create_task(observe_module.observe(load_config(Path(SIM_YAML)), print))
+    await ready.wait()
+    task.cancel()
+    try:
+        return await task
+    except asyncio.CancelledError as exc:
+        return exc
+
+
+async def test_a_cancel_while_the_observation_winds_down_is_not_swallowed(monkeypatch):
+    """Everything seen, the group ends its tasks (the embedded vehicle, the link) and
+    Ctrl-C comes meanwhile: the cancel is the caller's, not a verdict's."""
+    stopping, release = asyncio.Event(), asyncio.Event()
+
+    async def fake_vehicle(cfg, obs, say, tg, *args):
+        async def link():  # stops a moment after it is told to, as a transport closes
+            try:
+                await asyncio.Event().wait()
+            except asyncio.CancelledError:
+                stopping.set()
+                await release.wait()
+                raise
+
+        tg.create_task(link())
+
+    async def release_after_the_cancel():
+        await stopping.wait()
+        for _ in range(3):  # the cancel reaches the group's wait for its tasks first
+            await asyncio.sleep(0)
+        release.set()
+
+    helper = asyncio.create_task(release_after_the_cancel())
+    got = await _cancelled_observe(monkeypatch, fake_vehicle, stopping)
+    await helper
+    assert isinstance(got, asyncio.CancelledError), got
+
+
+async def test_a_cancel_with_a_link_error_on_the_way_out_is_not_swallowed(monkeypatch):
+    """Ctrl-C while it listens, and the link ends with its own error as it is stopped:
+    still the cancel, not a link FAIL and a verdict."""
+    listening = asyncio.Event()
+
+    async def fake_vehicle(cfg, obs, say, tg, *args):
+        async def link():
+            try:
+                await asyncio.Event().wait()
+            except asyncio.CancelledError:
+                raise LinkError("closed while stopping") from None
+
+        tg.create_task(link())
+        listening.set()
+        await asyncio.Event().wait()
+
+    got = await _cancelled_observe(monkeypatch, fake_vehicle, listening)
+    assert isinstance(got, asyncio.CancelledError), got
