@@ -28,7 +28,7 @@ from flyer.config import Config
 from flyer.course.course import Course
 from flyer.course.pilot_model import HumanPilot, PilotParams, perceive
 from flyer.course.scoring import CourseScore, CourseScorer, Outcome, WaypointResult
-from flyer.mapping.authority import TurnAuthority, effective_limits, turn_authority
+from flyer.mapping.authority import TurnAuthority, vehicle_authority
 from flyer.mapping.feedback import PlatformFeedback, semi_body_to_ned
 from flyer.mapping.fixed_wing import fixed_wing_components
 from flyer.mapping.floor import floor_repulsion_mps
@@ -37,7 +37,7 @@ from flyer.messages import VehicleState
 from flyer.sim.dynamics import QuadDynamics
 from flyer.sim.guided import GuidedLimits
 from flyer.sim.params import ParamStore
-from flyer.vehicle.limits import config_limits, limit_params, vehicle_limits
+from flyer.vehicle.limits import limit_params
 
 MODES = ("attitude", "angular_velocity")
 
@@ -73,13 +73,7 @@ def vehicle_model(cfg: Config) -> tuple[GuidedLimits, TurnAuthority]:
     for name, value in cfg.vehicle.params.items():
         store.set(name, value)  # a name ArduCopter lacks: refused there too, so not flown
     values = {p: store.get(p) for p, _ in limit_params("ardupilot").values()}
-    own = config_limits(cfg)
-    limits, _missing = vehicle_limits("ardupilot", values, own)
-    c = cfg.controller
-    authority = turn_authority(
-        effective_limits(limits, own), c.speed_mps, c.yaw_gain, math.radians(c.max_bank_deg),
-        math.radians(c.max_pitch_deg),
-    )  # fmt: skip
+    authority = vehicle_authority(cfg, values, "ardupilot").authority
     return GuidedLimits.from_params(store), authority
 
 

@@ -12,7 +12,9 @@ setpoint and brakes. So the bank is bounded by
     g tan(phi) / v <= yaw_rate_max                        (the yaw-rate limit)
 
 and the speed by the vehicle's own. The person then feels a wider turn, never a stall.
-docs/mapping.md has the derivation. Pure: standard library and flyer.messages only.
+docs/mapping.md has the derivation. Pure: no I/O, no clock; `vehicle_authority` is the one
+place that turns a vehicle's parameter values and the config into the authority flown
+(the daemon's profile, the course runner and preflight's envelope check all call it).
 """
 
 from __future__ import annotations
@@ -20,7 +22,9 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+from flyer.config import Config
 from flyer.messages import Limit, VehicleLimits
+from flyer.vehicle.limits import config_limits, vehicle_limits
 
 G_MPS2 = 9.81  # flyer.config.G_MPS2 (a test checks they agree)
 MAX_TURN_ARG_RAD = 0.98 * math.pi / 2  # flyer.config.MAX_TURN_ARG_RAD
@@ -246,6 +250,34 @@ def turn_authority(
         max_descent_mps=vertical[1].value,
         bounds=(speed, *banks, *vertical),
     )
+
+
+@dataclass(frozen=True, slots=True)
+class VehicleAuthority:
+    """What a vehicle's limit parameters leave flyer to fly."""
+
+    vehicle: VehicleLimits  # the vehicle's limits, the config's where it gave none
+    missing: tuple[str, ...]  # the parameters unanswered or unusable ("WPNAV_ACCEL=0")
+    effective: VehicleLimits  # each the lower of the vehicle's and the config's
+    authority: TurnAuthority  # the controller's constants within `effective`
+
+
+def vehicle_authority(
+    cfg: Config, values: dict[str, float], autopilot: str | None = None
+) -> VehicleAuthority:
+    """From the limit parameters' values (in their own units; flyer.vehicle.limits names
+    them) of `autopilot` (default: the config's vehicle.autopilot): the vehicle's limits,
+    the effective ones with the config's, and the authority of the controller's speed,
+    yaw gain, bank and pitch within them. No values: the config's own limits."""
+    own = config_limits(cfg)
+    vehicle, missing = vehicle_limits(autopilot or cfg.vehicle.autopilot, values, own)
+    effective = effective_limits(vehicle, own)
+    c = cfg.controller
+    authority = turn_authority(
+        effective, c.speed_mps, c.yaw_gain, math.radians(c.max_bank_deg),
+        math.radians(c.max_pitch_deg),
+    )  # fmt: skip
+    return VehicleAuthority(vehicle, tuple(missing), effective, authority)
 
 
 def binding_lines(auth: TurnAuthority) -> list[str]:

@@ -13,11 +13,11 @@ from collections.abc import Callable
 from pymavlink.dialects.v20 import ardupilotmega as mav
 
 from flyer.config import Config
-from flyer.mapping.authority import binding_lines, effective_limits, turn_authority
+from flyer.mapping.authority import binding_lines, vehicle_authority
 from flyer.preflight.observation import DeviceSeen, Observation
 from flyer.preflight.result import FAIL, PASS, WARN, Check, worst
 from flyer.vehicle.diagnosis import ignored_cause, signing_verdict
-from flyer.vehicle.limits import config_limits, limit_params, vehicle_limits
+from flyer.vehicle.limits import limit_params
 from flyer.vehicle.modes import COPTER_GUIDED, copter_mode_name, switch_position
 
 LOSS_WARN_PCT = 5.0  # above this the link is poor before the flight even starts
@@ -534,11 +534,8 @@ def check_envelope(cfg: Config, obs: Observation) -> Check:
             f"{s.geofence_radius_m:g} m radius and {s.geofence_ceiling_m:g} m ceiling about "
             f"home, speed at most {s.max_speed_mps:g} m/s, climb {s.max_climb_mps:g}, descent "
             f"{s.max_descent_mps:g}")
-    cl = config_limits(cfg)
-    values = _effective(cfg, obs)
-    limits, missing = vehicle_limits(cfg.vehicle.autopilot, values, cl)
-    auth = turn_authority(effective_limits(limits, cl), c.speed_mps, c.yaw_gain,
-                          math.radians(c.max_bank_deg), math.radians(c.max_pitch_deg))
+    flown = vehicle_authority(cfg, _effective(cfg, obs))
+    auth, missing = flown.authority, flown.missing
     bank = math.degrees(auth.max_bank_rad)
     turn = (f"; at {auth.speed_mps:g} m/s the vehicle's limits leave a bank of {bank:.1f} deg "
             f"(of {c.max_bank_deg:g})")

@@ -22,10 +22,10 @@ from flyer.mapping.authority import (
     TurnAuthority,
     binding_lines,
     effective_limits,
-    turn_authority,
+    vehicle_authority,
 )
 from flyer.messages import VehicleLimits
-from flyer.vehicle.limits import config_limits, limit_params, limits_dict, vehicle_limits
+from flyer.vehicle.limits import config_limits, limit_params, limits_dict
 from flyer.vehicle.params import ParamClient, ParamValue, SetOutcome, SetResult, same_value
 from flyer.vehicle.session import VehicleSession
 
@@ -69,7 +69,7 @@ class VehicleParams:
         self.old: dict[str, ParamValue] = {}  # before flyer set anything: for the restore
         self.results: dict[str, SetResult] = {}
         self.restored: dict[str, str] | None = None
-        self.authority: TurnAuthority = self._authority(self.config_limits)
+        self.authority: TurnAuthority = vehicle_authority(cfg, {}).authority  # the config's
         self._said_unanswered = False
         self._logged_limits: VehicleLimits | None = None
 
@@ -186,13 +186,6 @@ class VehicleParams:
         }
 
     # --------------------------------------------------------------- inside
-    def _authority(self, limits: VehicleLimits) -> TurnAuthority:
-        c = self.cfg.controller
-        return turn_authority(
-            limits, c.speed_mps, c.yaw_gain, math.radians(c.max_bank_deg),
-            math.radians(c.max_pitch_deg),
-        )  # fmt: skip
-
     def _event(self, kind: str, **fields: Any) -> None:
         if self._on_event is not None:
             self._on_event(kind, **fields)
@@ -251,11 +244,12 @@ class VehicleParams:
         return await self.client.set(name, value, param_type=now.param_type)
 
     def _take_limits(self, values: dict[str, float], answered: bool) -> None:
-        limits, missing = vehicle_limits(self.cfg.vehicle.autopilot, values, self.config_limits)
+        flown = vehicle_authority(self.cfg, values)
+        limits, missing = flown.vehicle, flown.missing
         self.vehicle_limits = limits
         self.limits_answered = answered
         self.limits_read_s = time.monotonic()
-        self.authority = self._authority(self.limits)
+        self.authority = flown.authority
         if limits == self._logged_limits:
             return  # said once: only a change is news
         self._logged_limits = limits

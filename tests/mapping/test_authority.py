@@ -152,3 +152,23 @@ def test_a_tiny_or_huge_limit_still_reads():
     a = paper(tiny)
     assert a.speed_mps == pytest.approx(5e-324) and binding_lines(a)
     assert au._ceil_in(1e300) == "1e+300" and au._ceil_in(968.4) == "969"
+
+
+def test_vehicle_authority_is_the_controller_within_the_lower_of_both(make_config):
+    """One set-up for the profile, the course runner and preflight: the config's
+    controller constants within the lower of the vehicle's limits and the config's."""
+    cfg = make_config()
+    none = au.vehicle_authority(cfg, {})
+    assert none.effective == none.vehicle  # nothing answered: the config's own limits
+    assert len(none.missing) == 8 and "WPNAV_ACCEL" in none.missing
+    stock = au.vehicle_authority(cfg, {"WPNAV_ACCEL": 250.0, "WPNAV_SPEED": 0.0})
+    assert stock.vehicle.max_accel_mps2.source == "WPNAV_ACCEL=250"
+    assert "WPNAV_SPEED=0" in stock.missing  # unusable: the config's
+    assert stock.effective.max_speed_mps.source.startswith("config safety.max_speed_mps")
+    c = cfg.controller
+    assert stock.authority == turn_authority(stock.effective, c.speed_mps, c.yaw_gain,
+                                             math.radians(c.max_bank_deg),
+                                             math.radians(c.max_pitch_deg))  # fmt: skip
+    assert stock.authority.bound("bank").by == "WPNAV_ACCEL"
+    px4 = au.vehicle_authority(cfg, {"MPC_ACC_HOR_MAX": 3.0}, "px4")
+    assert px4.vehicle.max_accel_mps2.source == "MPC_ACC_HOR_MAX=3"
