@@ -21,7 +21,7 @@ from flyer.mapping.authority import TurnAuthority
 from flyer.mapping.fixed_wing import fixed_wing_velocity
 from flyer.mapping.hands import make_hands_mapping
 from flyer.messages import AttitudeRef, PaddleSample, VehicleState, VelocityCommand
-from flyer.safety.envelope import EnvelopeResult, Fence, fence_push, shape_command
+from flyer.safety.envelope import EnvelopeResult, Fence, fence_push, shape_with_pushes
 from flyer.safety.failsafe import Action, FailsafeInputs, Failsafes
 
 
@@ -165,9 +165,9 @@ class Controller:
                 cmd = replace(cmd, vx_mps=cmd.vx_mps * share, vy_mps=cmd.vy_mps * share,
                               vz_up_mps=at.climb_rate_mps)  # fmt: skip
                 climb_done = math.isfinite(alt_m) and alt_m >= at.altitude_m - 1.0
-            envelope = shape_command(
-                cmd, v.north_m, v.east_m, alt_m, v.yaw_rad, cfg.safety,
-                floor=phase == Phase.STEER, pushes=pushes,
+            envelope = shape_with_pushes(
+                cmd, pushes, v.north_m, v.east_m, alt_m, v.yaw_rad, cfg.safety,
+                floor=phase == Phase.STEER,
             )  # fmt: skip
             # A breach or a failsafe hover wins in every phase that sends a command.
             command = _hover(now_s) if action == Action.HOVER else envelope.cmd

@@ -181,14 +181,28 @@ def shape_command(
     cfg: SafetyConfig,
     *,
     floor: bool = True,
-    pushes: tuple[Fence, float, float, float] | None = None,
 ) -> EnvelopeResult:
     """The person's command made safe: limit, add floor and fence pushes, limit again,
-    brake. `floor=False` leaves out the floor's push (the climb-out climbs anyway).
-    `pushes`: this position's `fence_push`, when the caller has it already."""
+    brake. `floor=False` leaves out the floor's push (the climb-out climbs anyway)."""
+    pushes = fence_push(north_m, east_m, relative_alt_m, yaw_rad, cfg)
+    return shape_with_pushes(cmd, pushes, north_m, east_m, relative_alt_m, yaw_rad, cfg,
+                             floor=floor)  # fmt: skip
+
+
+def shape_with_pushes(
+    cmd: VelocityCommand,
+    pushes: tuple[Fence, float, float, float],
+    north_m: float,
+    east_m: float,
+    relative_alt_m: float,
+    yaw_rad: float,
+    cfg: SafetyConfig,
+    *,
+    floor: bool = True,
+) -> EnvelopeResult:
+    """`shape_command` with this position's `fence_push` already known (the control tick
+    computes it once, for its failsafes too)."""
     cmd, limited = limit_command(cmd, cfg)
-    if pushes is None:
-        pushes = fence_push(north_m, east_m, relative_alt_m, yaw_rad, cfg)
     fence, px, py, pz = pushes
     if fence == Fence.BREACH:
         hover = VelocityCommand(0.0, 0.0, 0.0, 0.0, cmd.t_s)
