@@ -4,8 +4,8 @@ each check passes, and fails with its plain reason (flyer/preflight/checks.py)."
 import asyncio
 import contextlib
 import json
-import math
 import os
+import termios
 import tty
 from pathlib import Path
 
@@ -264,23 +264,33 @@ async def test_safety_pilot_warns_when_no_position_hands_over(make_config):
 
 # --------------------------------------------------------------------- devices
 class _PtyPaddles:
-    """A paddle device on a pty writing frames of `hands(t)` (raw degrees) at 50 Hz."""
+    """A paddle device on a pty. `run(hands)` writes the frames `hands` (raw degrees,
+    (left, right)) 20 ms apart once flyer has opened the port, then holds the last one at
+    50 Hz until stopped: the whole sweep reaches flyer whenever its port opens."""
 
-    def __init__(self, hands):
+    def __init__(self):
         self.master, slave = os.openpty()
         tty.setraw(slave)
         os.set_blocking(self.master, False)
         self.path = os.ttyname(slave)
         self.slave = slave
-        self.hands = hands
+        self.swept = False  # every frame of the sweep written to the open port
 
-    async def run(self):
-        seq, t0 = 0, asyncio.get_running_loop().time()
+    async def run(self, hands):
+        # flyer's port opening sets the line (115200 baud) and drops what was queued
+        # before: wait for that, so no frame of the sweep is written to nobody
+        unopened = termios.tcgetattr(self.slave)
+        while termios.tcgetattr(self.slave) == unopened:
+            await asyncio.sleep(0.005)
+        for seq, (left, right) in enumerate(hands):
+            os.write(self.master, encode_paddle_frame(seq & 0xFF, left, right))
+            await asyncio.sleep(0.02)  # one frame a read: flyer keeps a read's newest
+        self.swept = True
+        seq = len(hands)
         while True:
-            left, right = self.hands(asyncio.get_running_loop().time() - t0)
             with contextlib.suppress(OSError):
-                os.write(self.master, encode_paddle_frame(seq, left, right))
-            seq = (seq + 1) & 0xFF
+                os.write(self.master, encode_paddle_frame(seq & 0xFF, *hands[-1]))
+            seq += 1
             await asyncio.sleep(0.02)
 
     def close(self):
@@ -289,16 +299,18 @@ class _PtyPaddles:
                 os.close(fd)
 
 
-@pytest.mark.parametrize("moved", [True, False])
-async def test_paddles_pass_when_swept_and_fail_when_not(make_config, moved):
-    def hands(t):
-        if not moved or t > 2.0:
-            return 0.0, 0.0
-        a = 35.0 * math.sin(math.tau * t / 2.0)
-        return a, a
+def _sweep(peak_deg=35.0):
+    """Both paddles level, fully up, fully down, level (each extreme held a few frames)."""
+    ramp = [peak_deg * k / 4 for k in range(5)]
+    one_way = ramp + [peak_deg] * 3 + ramp[::-1]
+    return [(a, a) for a in one_way + [-a for a in one_way]]
 
-    dev = _PtyPaddles(hands)
-    writer = asyncio.create_task(dev.run())
+
+async def _paddle_checks(make_config, hands):
+    """The paddles check while a device on a pty makes the frames `hands`, the last one
+    held until the check has finished."""
+    dev = _PtyPaddles()
+    writer = asyncio.create_task(dev.run(hands))
     try:
         cfg = make_config(inputs={"paddles": {"source": "serial",
                                               "serial": {"device": dev.path}}})
@@ -308,7 +320,13 @@ async def test_paddles_pass_when_swept_and_fail_when_not(make_config, moved):
         with contextlib.suppress(asyncio.CancelledError):
             await writer
         dev.close()
-    paddles = checks["paddles"]
+    assert dev.swept, "the device window closed before the sweep was written"
+    return checks["paddles"]
+
+
+@pytest.mark.parametrize("moved", [True, False])
+async def test_paddles_pass_when_swept_and_fail_when_not(make_config, moved):
+    paddles = await _paddle_checks(make_config, _sweep() if moved else [(0.0, 0.0)])
     if moved:
         assert paddles.status == PASS, paddles.reason
     else:
@@ -317,31 +335,15 @@ async def test_paddles_pass_when_swept_and_fail_when_not(make_config, moved):
 
 
 async def test_paddles_warn_when_the_neutral_is_off(make_config):
-    def hands(t):  # swept, but at rest the left reads 7 deg up: its neutral is off
-        if t > 2.0:
-            return 7.0, 0.0
-        a = 35.0 * math.sin(math.tau * t / 2.0)
-        return a, a
-
-    dev = _PtyPaddles(hands)
-    writer = asyncio.create_task(dev.run())
-    try:
-        cfg = make_config(inputs={"paddles": {"source": "serial",
-                                              "serial": {"device": dev.path}}})
-        checks, _ = await _checks(cfg, devices_s=3.0)
-    finally:
-        writer.cancel()
-        with contextlib.suppress(asyncio.CancelledError):
-            await writer
-        dev.close()
-    paddles = checks["paddles"]
-    assert paddles.status == WARN
+    # swept, but at rest the left reads 7 deg up: its neutral is off
+    paddles = await _paddle_checks(make_config, [*_sweep(), (7.0, 0.0)])
+    assert paddles.status == WARN, paddles.reason
     assert "the left paddle reads 7 deg at rest" in paddles.reason
     assert "neutral_deg" in paddles.reason
 
 
 async def test_head_tracker_fails_when_silent(make_config):
-    dev = _PtyPaddles(lambda t: (0.0, 0.0))  # a port that never writes
+    dev = _PtyPaddles()  # a port that never writes
     try:
         cfg = make_config(inputs={"head": {"source": "ahrs", "serial": {"device": dev.path}}})
         checks, _ = await _checks(cfg, devices_s=1.0)
