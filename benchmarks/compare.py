@@ -68,19 +68,19 @@ def measure(rounds: int, windows: int, window_s: float, wait_steer: bool,
         for name in order:
             if log is not None:
                 log(f"  round {r + 1}/{rounds}: {name}")
-            try:
-                fig = tick_run(30.0, windows, window_s, wait_steer, SETUPS[name])
-            except RuntimeError as exc:
-                # e.g. the simulated vehicle lost its port to another process on a shared
-                # machine: one more try, then the round goes on without this setup
-                failures.append(f"round {r + 1} {name}: {exc}")
-                if log is not None:
-                    log(f"  round {r + 1}/{rounds}: {name} failed ({exc}); once more")
+            fig = None
+            # a run that does not start (e.g. the simulated vehicle lost its port to another
+            # process on a shared machine): one more try, then the round goes on without it
+            for again in ("", " (again)"):
                 try:
                     fig = tick_run(30.0, windows, window_s, wait_steer, SETUPS[name])
-                except RuntimeError as exc2:
-                    failures.append(f"round {r + 1} {name} (again): {exc2}")
-                    continue
+                    break
+                except RuntimeError as exc:
+                    failures.append(f"round {r + 1} {name}{again}: {exc}")
+                    if log is not None and not again:
+                        log(f"  round {r + 1}/{rounds}: {name} failed ({exc}); once more")
+            if fig is None:
+                continue
             got[name] = fig
             setup = fig.get("setup") or {}
             if name == "new_realtime":

@@ -317,7 +317,7 @@ class VehicleSession:
         elif kind == "PARAM_VALUE":
             if self.on_param_value is not None:
                 self.on_param_value(msg, t_rx_s)
-            return
+            return False  # not the vehicle's state: the snapshot stays
         elif kind == "STATUSTEXT":
             text = msg.text if isinstance(msg.text, str) else str(msg.text)
             self.counters.statustexts.append(text)
