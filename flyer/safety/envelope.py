@@ -173,15 +173,9 @@ def brake_command(
 
 
 def shape_command(
-    cmd: VelocityCommand,
-    north_m: float,
-    east_m: float,
-    relative_alt_m: float,
-    yaw_rad: float,
-    cfg: SafetyConfig,
-    *,
-    floor: bool = True,
-) -> EnvelopeResult:
+    cmd: VelocityCommand, north_m: float, east_m: float, relative_alt_m: float, yaw_rad: float,
+    cfg: SafetyConfig, *, floor: bool = True,
+) -> EnvelopeResult:  # fmt: skip
     """The person's command made safe: limit, add floor and fence pushes, limit again,
     brake. `floor=False` leaves out the floor's push (the climb-out climbs anyway)."""
     pushes = fence_push(north_m, east_m, relative_alt_m, yaw_rad, cfg)
