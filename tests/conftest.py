@@ -7,6 +7,7 @@ SimVehicle on udpin and the daemon on udpout to it (tests/daemon, tests/safety, 
 import asyncio
 import contextlib
 import copy
+import gc
 from collections.abc import AsyncIterator, Callable
 from dataclasses import dataclass
 from pathlib import Path
@@ -50,6 +51,16 @@ def _logging_as_it_was() -> Any:
     current = structlog.get_config()["processors"]
     current[:] = processors
     structlog.configure(**{**saved, "processors": current})
+
+
+@pytest.fixture(autouse=True)
+def _collector_as_it_was() -> Any:
+    """`flyer run` in process freezes every object alive (flyer.daemon's
+    freeze_startup_objects, once per process): in a test worker that would keep each
+    earlier test's garbage out of the collector for good."""
+    yield
+    if gc.get_freeze_count():
+        gc.unfreeze()
 
 
 @pytest.fixture(autouse=True, scope="session")
