@@ -29,6 +29,7 @@ import math
 import os
 import sys
 import time
+from pathlib import Path
 from typing import Any
 
 from flyer.clock import realtime_scheduled
@@ -317,6 +318,7 @@ def main() -> None:
     ap.add_argument("--loop", choices=runtime.LOOPS, default="uvloop")
     ap.add_argument("--codec", choices=("fast", "pymavlink"), default="fast")
     ap.add_argument("--realtime", action="store_true")
+    ap.add_argument("--out", default=None, help="the JSON to this file (stdout: its name)")
     ap.add_argument("--wakeups", choices=("new", "old"), default="new")
     # the tick's deadline (Daemon.ONE_WAKE_DEADLINE): auto (one wake-up under SCHED_FIFO,
     # as flyer run), always one (timerfd), always sleep_until's two
@@ -351,7 +353,11 @@ def main() -> None:
                     "deadline": "timerfd" if one_wake else "two-stage",
                     "realtime": realtime.granted if realtime else False,
                     "realtime_detail": realtime.detail if realtime else "not asked"}  # fmt: skip
-    print(json.dumps(out, default=str), flush=True)
+    text = json.dumps(out, default=str)
+    if args.out:  # a file: a pipe split a line of this size once in ten runs
+        Path(args.out).write_text(text)
+        text = json.dumps({"out_file": args.out})
+    print(text, flush=True)
 
 
 if __name__ == "__main__":

@@ -107,7 +107,8 @@ def run_flyer(
             flyer_cfg = Path(tmp) / "flyer.yaml"
             flyer_cfg.write_text(yaml.safe_dump(cfg))
             args = [str(flyer_cfg), "--windows", str(windows), "--window-s", str(window_s),
-                    "--start-timeout-s", str(start_timeout_s)]  # fmt: skip
+                    "--start-timeout-s", str(start_timeout_s),
+                    "--out", str(Path(tmp) / "flyer.json")]  # fmt: skip
             if not wait_steer:
                 args.append("--no-wait-steer")
             if profile:
@@ -120,6 +121,8 @@ def run_flyer(
             )
             procs.append(flyer)
             out = _read_json_line(flyer, f"flyer at {rate_hz:g} Hz")
+            if "out_file" in out:
+                out = json.loads(Path(out["out_file"]).read_text())
             flyer.wait(timeout=10)
             if devices.stdin is not None:  # EOF: the fakes print their counters and exit
                 devices.stdin.close()
