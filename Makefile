@@ -41,7 +41,8 @@ test-loaded: $(STAMP)
 lint: $(STAMP)
 	$(BIN)/ruff check flyer tests benchmarks
 
-## The benchmark (docs/performance.md): about 5 minutes; ARGS=--quick for 2.
+## The benchmark (docs/performance.md): about 22 minutes on 2 cores (the view's rounds a
+## third of it); ARGS=--quick about 6, ARGS=--smoke under a minute, ARGS="--only view" 10.
 ## MAVProxy goes into the venv for the router comparison only; if it cannot be
 ## installed the bench still runs and reports it unavailable.
 bench: $(STAMP)

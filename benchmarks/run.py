@@ -1,7 +1,8 @@
 """`python -m benchmarks`: every measurement, a table on the terminal, a JSON file.
 
-    python -m benchmarks              # the full run (about 5 minutes on 2 cores)
-    python -m benchmarks --quick      # about 2 minutes, fewer and shorter runs
+    python -m benchmarks              # the full run (about 22 minutes on 2 cores)
+    python -m benchmarks --quick      # about 6 minutes, fewer and shorter runs
+    python -m benchmarks --only view  # the view's cost alone (10 minutes; 5 with --quick)
     python -m benchmarks --smoke      # seconds: tiny sizes, so the runner cannot rot
 """
 
