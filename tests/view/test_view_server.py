@@ -4,6 +4,7 @@ import asyncio
 import json
 import math
 import socket
+from pathlib import Path
 
 import aiohttp
 import pytest
@@ -171,29 +172,31 @@ def test_timeline_positions_are_about_home_not_the_ekf_origin():
     assert frames[-1]["pos"] == {"n": 19.0, "e": 0.0, "up": 25.0}
 
 
-def test_run_with_a_view_port_in_use_is_one_line_and_exit_2(tmp_path, capsys):
+def _run_with_its_view_port_in_use(tmp_path: Path, level: str) -> tuple[int, int]:
+    """`flyer run --view` on a loopback port another socket listens on: (exit, port)."""
     cfg = tmp_path / "sim.yaml"
-    cfg.write_text("vehicle: {link: sim}\nrecords: {enabled: false}\nlogging: {level: error}\n")
+    cfg.write_text("vehicle: {link: sim}\nrecords: {enabled: false}\n"
+                   f"logging: {{level: {level}}}\n")
     with socket.socket() as s:
         s.bind(("127.0.0.1", 0))
         s.listen()
         port = s.getsockname()[1]
         code = main(["run", "--config", str(cfg), "--duration", "5",
                      "--view", f"127.0.0.1:{port}"])
+    return code, port
+
+
+def test_run_with_a_view_port_in_use_is_one_line_and_exit_2(tmp_path, capsys):
+    code, port = _run_with_its_view_port_in_use(tmp_path, "error")
     _, err = capsys.readouterr()
     assert code == 2
     assert f"--view 127.0.0.1:{port}: cannot listen" in err and "Traceback" not in err
-    assert main(["run", "--config", str(cfg), "--view", "nohost:"]) == 2
+    assert main(["run", "--config", str(tmp_path / "sim.yaml"), "--view", "nohost:"]) == 2
 
 
 def test_a_view_on_this_machine_without_realtime_points_to_it_once(tmp_path, capsys):
     # its browser shares the cores with the tick: --realtime is the answer (docs/view.md)
-    cfg = tmp_path / "sim.yaml"
-    cfg.write_text("vehicle: {link: sim}\nrecords: {enabled: false}\nlogging: {level: info}\n")
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        s.listen()
-        port = s.getsockname()[1]  # in use: the run stops at the view's listen
-        assert main(["run", "--config", str(cfg), "--view", f"127.0.0.1:{port}"]) == 2
+    code, _port = _run_with_its_view_port_in_use(tmp_path, "info")
     out, err = capsys.readouterr()
+    assert code == 2  # the run stops at the view's listen
     assert (out + err).count("--realtime keeps the tick on time") == 1
