@@ -76,6 +76,7 @@ FAILSAFE_ACTIONS = {
 # Phases in which the tick reads the vehicle's datagrams itself (FEW_WAKEUPS, a UDP
 # link): flying, where nothing waits on an answer (arming and the takeoff come before).
 TICK_READS_LINK = frozenset({Phase.STEER, Phase.CLIMB})
+TICK_READS_LINK_MIN_HZ = 20.0
 HEARTBEAT_WAIT_S = 2.5  # an accepted mode change or arming shows within a heartbeat or two
 
 
@@ -431,22 +432,30 @@ class Daemon:
         controller = self.controller
         paddle_port, head_port = self._tick_paddle_port, self._tick_head_port
         deadline = last_s = time.monotonic()
-        link_ownable = self.FEW_WAKEUPS and s.endpoint.can_own_reads
+        # Not at a low rate: the socket's buffer (~256 small datagrams on loopback, fewer
+        # on a network card) must hold a whole period's telemetry.
+        link_ownable = (self.FEW_WAKEUPS and s.endpoint.can_own_reads
+                        and self.cfg.vehicle.rate_hz >= TICK_READS_LINK_MIN_HZ)  # fmt: skip
         link: MavlinkEndpoint | None = None  # the vehicle link while the tick reads it
         while True:
-            if paddle_port is not None:
+            if link is not None:  # the vehicle's telemetry since the last tick
+                link.drain()
+            if paddle_port is not None:  # after the link's: the hand's newest, last
                 paddle_port.drain()  # what the paddles sent since the last tick
             now_s = time.monotonic()
-            if link is not None:  # the vehicle's telemetry since the last tick, as of now_s
-                link.drain(now_s)
             dt_s, last_s = now_s - last_s, now_s
             self._enter(self._decide_phase())
             phase = self.phase
             if link_ownable and (link is not None) != (phase in TICK_READS_LINK):
                 # flying: the tick reads the vehicle's datagrams itself; otherwise (the
                 # start, the takeoff's commands, the stop) the loop, answers at once
-                link = self._tick_link = s.endpoint if link is None else None
-                s.endpoint.own_reads(link is not None)
+                if link is None and s.endpoint.own_reads(True):
+                    link = self._tick_link = s.endpoint
+                elif link is None:  # no arrival stamps from this kernel: the loop reads
+                    link_ownable = False
+                else:
+                    s.endpoint.own_reads(False)
+                    link = self._tick_link = None
             if self.turn_authority and self.params is not None:
                 controller.authority = self.params.authority  # new after each limits read
             out = controller.step(

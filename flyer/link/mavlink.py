@@ -442,18 +442,19 @@ class MavlinkEndpoint:
     def can_own_reads(self) -> bool:
         """Whether `own_reads` can take this link from the loop (a UDP link on the fast
         path, open)."""
-        return isinstance(self._transport, _DatagramSocket)
+        transport = self._transport
+        return isinstance(transport, _DatagramSocket) and transport.stamps
 
     def own_reads(self, owned: bool) -> bool:
         """Owned: the loop stops waking for this link's datagrams; the owner (the control
         tick) calls `drain()` each period and every datagram keeps the kernel's arrival
-        time. Only a UDP link on the fast path can be owned: False otherwise (the loop
-        goes on reading it, the owner's `drain()` does nothing). False gives it back."""
+        time. Only a UDP link on the fast path whose kernel stamps arrivals can be owned:
+        False otherwise (the loop goes on reading it, the owner's `drain()` does nothing).
+        False gives it back."""
         transport = self._transport
         if not isinstance(transport, _DatagramSocket):
             return False
-        transport.set_owned(owned)
-        return owned
+        return transport.set_owned(owned)
 
     def drain(self, look_s: float | None = None) -> int:
         """What an owned link received since the last drain, handled now, each datagram
@@ -500,7 +501,7 @@ async def _udp_socket(
 # does not name it. Not on other systems (and other values on a few CPUs): stamped at read.
 _SO_TIMESTAMPNS: int | None = 35 if sys.platform.startswith("linux") and platform.machine() in (
     "x86_64", "aarch64", "armv7l", "i686", "riscv64") else None  # fmt: skip
-_TIMESPEC = struct.Struct("=qq")
+_TIMESPEC = struct.Struct("@ll")  # struct timespec: two native longs (as latency/stamped.py)
 
 
 class _DatagramSocket:
@@ -525,29 +526,41 @@ class _DatagramSocket:
         self._sendto = sock.sendto
         self._owned = False
         self._looked_s = -math.inf  # the owner's newest look (drain_owned)
-        self._stamps = False  # the kernel stamps each datagram's arrival (SO_TIMESTAMPNS)
+        # The kernel stamps each datagram's arrival (SO_TIMESTAMPNS), asked at the open: it
+        # turns stamping on a moment later, and a datagram that came before gets its read
+        # time (seen on the first datagram after asking at the owner's take).
+        self._stamps = False
+        if _SO_TIMESTAMPNS is not None:
+            try:
+                sock.setsockopt(socket.SOL_SOCKET, _SO_TIMESTAMPNS, 1)
+                self._stamps = True
+            except OSError:
+                pass  # never owned: the loop reads it, stamped at each read
         loop.add_reader(self._fd, self._drain)
 
-    def set_owned(self, owned: bool) -> None:
+    @property
+    def stamps(self) -> bool:
+        return self._stamps
+
+    def set_owned(self, owned: bool) -> bool:
         """Owned: the loop never wakes for this socket, its owner calls `drain_owned()`
         (the control tick, `Daemon.FEW_WAKEUPS`); each datagram keeps the kernel's own
-        arrival time, so waiting in the socket until the owner reads does not age it."""
+        arrival time, so waiting in the socket until the owner reads does not age it.
+        Whether it is owned now: never where the kernel does not stamp arrivals (a
+        datagram would take the owner's time of its read, up to a period late)."""
         if owned == self._owned or self._fd < 0:
-            return
-        self._owned = owned
+            return self._owned
         if owned:
+            if not self._stamps:
+                return False
             self._loop.remove_reader(self._fd)
             # what waits now the loop has not read yet: it would have been stamped at its
             # read, so it counts as arriving from now on, as then
             self._looked_s = time.monotonic()
-            if not self._stamps and _SO_TIMESTAMPNS is not None:
-                try:
-                    self._sock.setsockopt(socket.SOL_SOCKET, _SO_TIMESTAMPNS, 1)
-                    self._stamps = True
-                except OSError:
-                    pass  # stamped at the read instead
         else:
             self._loop.add_reader(self._fd, self._drain)
+        self._owned = owned
+        return owned
 
     def drain_owned(self, look_s: float | None = None) -> int:
         """Every datagram waiting now (up to MAX_OWNER_BATCH), fed in order, each with its
@@ -582,7 +595,8 @@ class _DatagramSocket:
         for data, anc, _flags, addr in batch:
             t_rx_s = look_s
             for level, kind, raw in anc:
-                if level == socket.SOL_SOCKET and kind == _SO_TIMESTAMPNS and len(raw) >= 16:
+                if (level == socket.SOL_SOCKET and kind == _SO_TIMESTAMPNS
+                        and len(raw) >= _TIMESPEC.size):  # fmt: skip
                     sec, nsec = _TIMESPEC.unpack_from(raw)
                     t_s = sec + nsec * 1e-9 - offset_s
                     if now_s - 5.0 < t_s <= now_s:  # a wall clock stepped meanwhile: now

@@ -495,8 +495,12 @@ class SimVehicle(TelemetryMixin):
             if now - deadline > 0.5:  # stalled (suspended, debugger): do not replay it
                 n = int((now - start_s) / dt)
                 self.overruns += 1
+                deadline = now
             try:
-                self._tick(now)
+                # at the step's own time, not the wake-up's: steps caught up after a late
+                # wake-up each carry their own time_boot_ms, as SITL's lockstep does (two
+                # messages of one time_boot_ms are of one state)
+                self._tick(deadline)
             except Exception:  # a bug here must not take the link down with it
                 self.rejected["tick_error"] += 1
                 if self.rejected["tick_error"] == 1:

@@ -55,10 +55,12 @@ async def test_sim_devices_fly_through_every_device_path(fly, make_config, monke
     # steering, the tick reads the vehicle's datagrams too (the loop never wakes for
     # them) and the state it steers on is still the vehicle's newest
     link = d.session.endpoint
-    assert (d._tick_link is link and link._transport._owned) == few_wakeups
+    transport = link._transport
+    assert (d._tick_link is link and transport._owned) == few_wakeups
     assert time.monotonic() - d.session.telemetry_t_s < 0.5
     summary = await flight.finish()
-    assert d._tick_link is None and not getattr(link._transport, "_owned", False)
+    # given back to the loop at the stop, before the link closed (the stop's answers)
+    assert d._tick_link is None and not transport._owned
     dev = summary["devices"]
 
     # The paddles came through the pty, every frame the fake Birdly wrote (a few still in

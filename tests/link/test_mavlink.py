@@ -217,6 +217,10 @@ async def test_an_owned_udp_link_never_wakes_the_loop_and_keeps_each_arrival_tim
     codec = mav.MAVLink(None, srcSystem=1, srcComponent=1)
     frames = [codec.gps_raw_int_encode(k, 3, 1, 2, 3, 4, 5, 6, 7, 8).pack(codec) for k in range(6)]
     try:
+        # the first socket to ask for stamps turns them on from a kernel work queue, a
+        # moment later (a datagram before that is stamped at its read); the daemon's link
+        # opens seconds before the tick takes it
+        await asyncio.sleep(0.1)
         assert a.can_own_reads and a.own_reads(True)
         with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
             sent_s = []
@@ -230,8 +234,10 @@ async def test_an_owned_udp_link_never_wakes_the_loop_and_keeps_each_arrival_tim
             assert a.drain() == 0  # nothing left
             assert [m.get_msgbuf() for m, _t in got] == frames  # whole, in order
             times = [t for _m, t in got]
-            # each datagram's own arrival (the kernel's stamp), not the drain's clock read
-            assert all(t0 <= t <= drained_s for t0, t in zip(sent_s, times, strict=True))
+            # each datagram's own arrival (the kernel's stamp), not the drain's clock read;
+            # the stamp is CLOCK_REALTIME brought to monotonic by one offset, which a
+            # slewing wall clock moves by tens of microseconds: 1 ms of slack before
+            assert all(t0 - 1e-3 <= t <= drained_s for t0, t in zip(sent_s, times, strict=True))
             assert times == sorted(times) and times[-1] - times[0] >= 0.08
             assert a.own_reads(False) is False  # given back: the loop reads again
             s.sendto(frames[0], ("127.0.0.1", a.local_port))
@@ -250,5 +256,27 @@ async def test_a_link_on_asyncio_transports_cannot_be_owned():
         assert not a.can_own_reads
         assert a.own_reads(True) is False  # the loop goes on reading it
         assert a.drain() == 0
+    finally:
+        await a.close()
+
+
+async def test_a_link_whose_kernel_does_not_stamp_arrivals_is_not_owned(monkeypatch):
+    # there each datagram would take its owner's read time, up to a period late: the
+    # loop goes on reading it as it arrives (a 32-bit or non-Linux system, say)
+    import flyer.link.mavlink as mavlink_module
+
+    monkeypatch.setattr(mavlink_module, "_SO_TIMESTAMPNS", None)
+    got = []
+    a = _endpoint("udpin:127.0.0.1:0", got, sysid=1)
+    await a.open()
+    codec = mav.MAVLink(None, srcSystem=1, srcComponent=1)
+    try:
+        assert not a.can_own_reads
+        assert a.own_reads(True) is False
+        import socket
+
+        with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
+            s.sendto(codec.heartbeat_encode(2, 3, 0, 0, 0).pack(codec), ("127.0.0.1", a.local_port))
+            await _until(lambda: len(got) == 1)  # read by the loop, no drain needed
     finally:
         await a.close()

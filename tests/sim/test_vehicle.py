@@ -463,3 +463,32 @@ def test_any_velocity_commands_keep_the_state_finite_and_above_ground(commands):
             assert all(math.isfinite(v) for v in (s.north_m, s.east_m, s.vn_mps, s.ve_mps,
                                                   s.vd_mps, s.roll_rad, s.pitch_rad, s.yaw_rad))
             assert math.hypot(s.vn_mps, s.ve_mps) <= 20.0 + 1e-6
+
+
+async def test_steps_caught_up_after_a_late_wake_up_each_carry_their_own_time(monkeypatch):
+    """A wake-up 100 ms late runs the ten steps it missed back to back: each at its own
+    time (its deadline), so the telemetry of each carries its own time_boot_ms, and two
+    messages with one time_boot_ms describe one state (as SITL's lockstep)."""
+    import flyer.sim.vehicle as vehicle_module
+
+    vehicle = SimVehicle(SimConfig(), parse_link_url("udpin:127.0.0.1:0"), physics_hz=100.0)
+    clock = {"s": 1000.0}
+    times: list[float] = []
+
+    class _Clock:
+        @staticmethod
+        def monotonic() -> float:
+            return clock["s"]
+
+    def tick(now_s: float) -> None:
+        times.append(now_s)
+        if len(times) == 1:
+            clock["s"] += 0.1  # the next wake-up is 100 ms late
+        if len(times) == 11:
+            raise asyncio.CancelledError
+
+    monkeypatch.setattr(vehicle_module, "time", _Clock)
+    monkeypatch.setattr(vehicle, "_tick", tick)
+    with pytest.raises(asyncio.CancelledError):
+        await vehicle._physics(1000.0)
+    assert times == pytest.approx([1000.0 + 0.01 * k for k in range(1, 12)], abs=1e-9)
