@@ -128,12 +128,18 @@ async def test_missing_serial_device_is_a_clear_link_error():
         await ep.open()
 
 
-async def test_waiting_datagrams_are_read_in_one_wake_up_each_whole():
-    got = []
+async def _udp_in_and_frames(got: list, n: int) -> tuple[MavlinkEndpoint, list[bytes]]:
+    """An open udpin endpoint (system 1) and n GPS_RAW_INT frames to send it."""
     a = _endpoint("udpin:127.0.0.1:0", got, sysid=1)
     await a.open()
     codec = mav.MAVLink(None, srcSystem=1, srcComponent=1)
-    frames = [codec.gps_raw_int_encode(k, 3, 1, 2, 3, 4, 5, 6, 7, 8).pack(codec) for k in range(10)]
+    return a, [codec.gps_raw_int_encode(k, 3, 1, 2, 3, 4, 5, 6, 7, 8).pack(codec)
+               for k in range(n)]  # fmt: skip
+
+
+async def test_waiting_datagrams_are_read_in_one_wake_up_each_whole():
+    got = []
+    a, frames = await _udp_in_and_frames(got, 10)
     import socket
 
     with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
@@ -212,10 +218,7 @@ async def test_an_owned_udp_link_never_wakes_the_loop_and_keeps_each_arrival_tim
     import time
 
     got = []
-    a = _endpoint("udpin:127.0.0.1:0", got, sysid=1)
-    await a.open()
-    codec = mav.MAVLink(None, srcSystem=1, srcComponent=1)
-    frames = [codec.gps_raw_int_encode(k, 3, 1, 2, 3, 4, 5, 6, 7, 8).pack(codec) for k in range(6)]
+    a, frames = await _udp_in_and_frames(got, 6)
     try:
         # the first socket to ask for stamps turns them on from a kernel work queue, a
         # moment later (a datagram before that is stamped at its read); the daemon's link
