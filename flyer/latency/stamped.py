@@ -15,24 +15,15 @@ from __future__ import annotations
 
 import asyncio
 import socket
-import struct
-import sys
 import time
 from collections.abc import Callable
 from typing import Any
 
-# Python does not name it; Linux's asm-generic value (x86, arm, riscv: SO_TIMESTAMPNS_OLD,
-# a 64-bit timespec on 64-bit machines). A stamp that does not come back is not used.
-_SO_TIMESTAMPNS = getattr(socket, "SO_TIMESTAMPNS", 35 if sys.platform == "linux" else None)
-_SCM_TIMESTAMPNS = getattr(socket, "SCM_TIMESTAMPNS", _SO_TIMESTAMPNS)
-_TIMESPEC = struct.Struct("@ll")  # struct timespec: two native longs
+from flyer.link import kernel_stamps
+from flyer.link.kernel_stamps import realtime_offset_ns
+
 MAX_DATAGRAM_BYTES = 65535
 DRAIN_MAX = 1024  # datagrams read in one go, so one flood cannot hold the loop
-
-
-def realtime_offset_ns() -> int:
-    """CLOCK_REALTIME minus CLOCK_MONOTONIC now (ns)."""
-    return time.time_ns() - time.monotonic_ns()
 
 
 class StampedSocket:
@@ -49,13 +40,7 @@ class StampedSocket:
         self._loop = loop
         self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
         self.sock.setblocking(False)
-        self.kernel_stamps = False
-        if _SO_TIMESTAMPNS is not None:
-            try:
-                self.sock.setsockopt(socket.SOL_SOCKET, _SO_TIMESTAMPNS, 1)
-                self.kernel_stamps = True
-            except OSError:
-                pass
+        self.kernel_stamps = kernel_stamps.enable(self.sock)
         try:
             self.sock.bind(local)
             if remote is not None:
@@ -91,11 +76,9 @@ class StampedSocket:
                 continue
             t_s = now_s
             if clock is None and self.kernel_stamps:
-                for level, kind, value in anc:
-                    if level == socket.SOL_SOCKET and kind == _SCM_TIMESTAMPNS:
-                        sec, nsec = _TIMESPEC.unpack_from(value)
-                        # never in the future, whatever a realtime step did
-                        t_s = min(now_s, (sec * 1_000_000_000 + nsec - offset_ns) / 1e9)
+                stamp_s = kernel_stamps.arrival_s(anc, offset_ns)
+                if stamp_s is not None:  # never in the future, whatever a realtime step did
+                    t_s = min(now_s, stamp_s)
             out.append((t_s, data, addr))
         return out
 

@@ -23,10 +23,8 @@ from __future__ import annotations
 import asyncio
 import contextlib
 import math
-import platform
 import socket
 import struct
-import sys
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -35,6 +33,7 @@ from typing import Any, ClassVar
 import structlog
 from pymavlink.dialects.v20 import ardupilotmega as mavlink2
 
+from flyer.link import kernel_stamps
 from flyer.link.fastpack import pack_velocity_setpoint, packer_for
 from flyer.link.frames import FrameParser, LazyMessage, ParseResult
 from flyer.link.url import LinkUrl
@@ -497,13 +496,6 @@ async def _udp_socket(
     return sock
 
 
-# SO_TIMESTAMPNS (= SCM_TIMESTAMPNS) of Linux's asm-generic/socket.h: the socket module
-# does not name it. Not on other systems (and other values on a few CPUs): stamped at read.
-_SO_TIMESTAMPNS: int | None = 35 if sys.platform.startswith("linux") and platform.machine() in (
-    "x86_64", "aarch64", "armv7l", "i686", "riscv64") else None  # fmt: skip
-_TIMESPEC = struct.Struct("@ll")  # struct timespec: two native longs (as latency/stamped.py)
-
-
 class _DatagramSocket:
     """A UDP socket read in batches: one wake-up of the loop takes every datagram that
     waits (up to `MAX_BATCH`), where asyncio's datagram transport takes one per wake-up.
@@ -529,13 +521,7 @@ class _DatagramSocket:
         # The kernel stamps each datagram's arrival (SO_TIMESTAMPNS), asked at the open: it
         # turns stamping on a moment later, and a datagram that came before gets its read
         # time (seen on the first datagram after asking at the owner's take).
-        self._stamps = False
-        if _SO_TIMESTAMPNS is not None:
-            try:
-                sock.setsockopt(socket.SOL_SOCKET, _SO_TIMESTAMPNS, 1)
-                self._stamps = True
-            except OSError:
-                pass  # never owned: the loop reads it, stamped at each read
+        self._stamps = kernel_stamps.enable(sock)  # if not, never owned: stamped at each read
         loop.add_reader(self._fd, self._drain)
 
     @property
@@ -588,19 +574,14 @@ class _DatagramSocket:
         if not batch:
             return 0
         now_s = time.monotonic()
-        # the kernel's stamps are CLOCK_REALTIME: to monotonic by the offset now
-        offset_s = time.time() - now_s
+        offset_ns = kernel_stamps.realtime_offset_ns()  # the stamps are CLOCK_REALTIME
         own_hook = type(ep)._datagram_from is not MavlinkEndpoint._datagram_from
         feed = ep._feed
         for data, anc, _flags, addr in batch:
             t_rx_s = look_s
-            for level, kind, raw in anc:
-                if (level == socket.SOL_SOCKET and kind == _SO_TIMESTAMPNS
-                        and len(raw) >= _TIMESPEC.size):  # fmt: skip
-                    sec, nsec = _TIMESPEC.unpack_from(raw)
-                    t_s = sec + nsec * 1e-9 - offset_s
-                    if now_s - 5.0 < t_s <= now_s:  # a wall clock stepped meanwhile: now
-                        t_rx_s = min(max(t_s, not_before_s), look_s)
+            t_s = kernel_stamps.arrival_s(anc, offset_ns)
+            if t_s is not None and now_s - 5.0 < t_s <= now_s:  # else a wall clock step
+                t_rx_s = min(max(t_s, not_before_s), look_s)
             if own_hook:
                 ep._datagram_from(data, addr)
             else:

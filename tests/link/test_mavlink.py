@@ -266,9 +266,9 @@ async def test_a_link_on_asyncio_transports_cannot_be_owned():
 async def test_a_link_whose_kernel_does_not_stamp_arrivals_is_not_owned(monkeypatch):
     # there each datagram would take its owner's read time, up to a period late: the
     # loop goes on reading it as it arrives (a 32-bit or non-Linux system, say)
-    import flyer.link.mavlink as mavlink_module
+    from flyer.link import kernel_stamps
 
-    monkeypatch.setattr(mavlink_module, "_SO_TIMESTAMPNS", None)
+    monkeypatch.setattr(kernel_stamps, "SO_TIMESTAMPNS", None)
     got = []
     a = _endpoint("udpin:127.0.0.1:0", got, sysid=1)
     await a.open()
