@@ -48,6 +48,19 @@ def encode_record(t_unix_s: float, packet: bytes, link: int = LINK_VEHICLE) -> b
     return _STAMP.pack(usec) + packet
 
 
+def record_stamp(record: bytes) -> int:
+    """A record's stamp as pymavlink reads its time: microseconds, link number included."""
+    return _STAMP.unpack_from(record)[0]
+
+
+def restamped(record: bytes, not_before: int) -> bytes:
+    """The record at the first stamp from `not_before` on that keeps its link number."""
+    stamp = (not_before & ~3) | (record[STAMP_LEN - 1] & 3)
+    if stamp < not_before:
+        stamp += 4
+    return _STAMP.pack(stamp) + record[STAMP_LEN:]
+
+
 def packet_length(buf: bytes | bytearray | memoryview, start: int) -> int:
     """Length of the MAVLink packet at `start` from its header; 0 if not a packet start,
     -1 if the header is not all there yet."""

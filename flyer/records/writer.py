@@ -9,9 +9,19 @@
 
 The 30 Hz path only appends: `packet_in`, `packet_out` and `event` take a lock for a list
 append (well under a microsecond) and return. A writer thread hands the bytes to the OS
-every `flush_interval_s` (0.25 s), so a SIGKILL loses at most that much: what the OS
-holds survives the process. A thread, not an executor job: a stalled disk can block it
-for as long as it likes and neither the event loop nor the process exit waits for it.
+every `flush_interval_s` (0.25 s), so a SIGKILL loses at most that much and the
+holdback below: what the OS holds survives the process.
+
+The tlog is written in time order. A packet's time is when it arrived (the kernel's
+stamp where the tick reads the link itself), but it is appended when it is read, up to a
+period later, after packets flyer sent meanwhile. So the writer holds the newest
+`TLOG_HOLDBACK_S` back, sorts, and writes the rest; a packet older than one already
+written (a tick later than the holdback) gets that one's time and is counted
+(`stats.stamps_raised`): tools that read the tlog (MAVExplorer, pymavlink's
+mavlogfile) take its times to be monotonic.
+
+A thread, not an executor job: a stalled disk can block it for as long as it likes and
+neither the event loop nor the process exit waits for it.
 Memory is bounded: past `max_pending_bytes` new records are dropped and counted
 (`stats`), and the daemon's `monitor()` task says so once per episode.
 """
@@ -19,6 +29,7 @@ Memory is bounded: past `max_pending_bytes` new records are dropped and counted
 from __future__ import annotations
 
 import asyncio
+import bisect
 import contextlib
 import json
 import math
@@ -39,7 +50,7 @@ from flyer.config import Config
 from flyer.link.mavlink import MAVLinkMessage
 from flyer.link.url import LinkUrl
 from flyer.records.events import encode_event
-from flyer.records.tlog import LINK_SENT, LINK_VEHICLE, encode_record
+from flyer.records.tlog import LINK_SENT, LINK_VEHICLE, encode_record, record_stamp, restamped
 
 log = structlog.get_logger("flyer.records")
 
@@ -50,6 +61,9 @@ FLUSH_INTERVAL_S = 0.25  # the brief: at least every 0.5 s
 MAX_PENDING_BYTES = 16 << 20  # about a minute of a 30 Hz flight, if the disk stalls
 EVENT_BYTES_ESTIMATE = 160  # an event line, for the memory bound (encoded in the thread)
 CLOSE_TIMEOUT_S = 0.5
+# Longer than a packet can wait unread: one period of a link the tick owns (20 Hz at the
+# lowest, TICK_READS_LINK_MIN_HZ), with room for a late tick.
+TLOG_HOLDBACK_S = 0.1
 # High-rate kinds are thinned to this period (s); every other kind is kept whole. The tlog
 # keeps every setpoint and every telemetry packet anyway.
 DECIMATE_S = {"input": 0.1, "reference": 0.1, "feedback": 0.1}
@@ -85,6 +99,7 @@ class RecorderStats:
     write_errors: int = 0  # OSError from the disk (full, gone); that batch is lost
     bytes_written: int = 0
     flushes: int = 0
+    stamps_raised: int = 0  # tlog records older than one already written: given its time
 
 
 class FlightRecorder:
@@ -113,6 +128,8 @@ class FlightRecorder:
         self.stats = RecorderStats()
         self._lock = threading.Lock()
         self._packets: list[bytes] = []
+        self._held: list[bytes] = []  # tlog records newer than the holdback (writer thread)
+        self._last_stamp = 0  # the newest tlog stamp written (writer thread)
         self._events: list[tuple[float, str, Any, dict[str, Any]]] = []
         self._pending_bytes = 0
         self._next_due_s: dict[str, float] = {}
@@ -237,7 +254,7 @@ class FlightRecorder:
             while not self._closing:
                 self._wake.wait(self.flush_interval_s)
                 self._drain()
-            self._drain()
+            self._drain(final=True)
             if self._summary is not None and self.folder is not None:
                 self._write_summary(self._summary)
         finally:
@@ -245,13 +262,15 @@ class FlightRecorder:
                 with contextlib.suppress(OSError):
                     f.close()
 
-    def _drain(self) -> None:
+    def _drain(self, final: bool = False) -> None:
         with self._lock:
             packets, self._packets = self._packets, []
             events, self._events = self._events, []
             self._pending_bytes = 0
-        if packets:
-            self._write(self._tlog, b"".join(packets))
+        if packets or self._held:
+            packets = self._in_time_order(packets, final)
+            if packets:
+                self._write(self._tlog, b"".join(packets))
         if events:
             lines = []
             for t_unix_s, kind, data, extra in events:
@@ -260,6 +279,26 @@ class FlightRecorder:
                 lines.append(encode_event(t_unix_s, kind, merged))
             self._write(self._events_file, b"".join(lines))
         self.stats.flushes += 1
+
+    def _in_time_order(self, packets: list[bytes], final: bool) -> list[bytes]:
+        """The records to write now, in time order; the newest held back unless final."""
+        packets = self._held + packets
+        packets.sort(key=record_stamp)  # stable: one stamp keeps the order of appends
+        self._held = []
+        if not final:
+            cut = int((time.monotonic() + self._offset_s - TLOG_HOLDBACK_S) * 1e6)
+            keep = bisect.bisect_right(packets, cut, key=record_stamp)
+            packets, self._held = packets[:keep], packets[keep:]
+        last = self._last_stamp
+        for i, record in enumerate(packets):
+            stamp = record_stamp(record)
+            if stamp < last:  # read after the holdback: the previous write's time, counted
+                packets[i] = record = restamped(record, last)
+                stamp = record_stamp(record)
+                self.stats.stamps_raised += 1
+            last = stamp
+        self._last_stamp = last
+        return packets
 
     def _write(self, f: Any, data: bytes) -> None:
         try:

@@ -268,6 +268,49 @@ def test_high_rate_kinds_are_thinned_to_10_hz(tmp_path):
     assert rec.stats.decimated_events == 90 - len(inputs)
 
 
+def _pymavlink_times(path: Path) -> list[tuple[float, str, int]]:
+    conn = mavutil.mavlink_connection(str(path))
+    got = []
+    while (msg := conn.recv_match()) is not None:
+        got.append((msg._timestamp, msg.get_type(), msg._link))
+    conn.close()
+    return got
+
+
+def test_packets_read_late_are_written_in_time_order(tmp_path):
+    # The tick reads the link once a period: a packet stamped with its arrival is
+    # appended after setpoints flyer sent later. The tlog must still go forward in time.
+    rec = FlightRecorder(_cfg(tmp_path), flush_interval_s=3600.0)  # drained by hand
+    folder = rec.open()
+    hb, att = _packets(2)
+    incoming = mav.MAVLink(None).decode(bytearray(att))
+    now = time.monotonic()
+    rec.packet_out(hb, now - 5.00)  # a heartbeat flyer sent
+    rec.packet_in(incoming, now - 5.02)  # had arrived before it, read at the next tick
+    rec.packet_out(hb, now - 4.99)
+    rec._drain()  # the writer thread's step
+    got = _pymavlink_times(folder / "flight.tlog")
+    assert [(k, ln) for _, k, ln in got] == [
+        ("ATTITUDE", LINK_VEHICLE), ("HEARTBEAT", LINK_SENT), ("HEARTBEAT", LINK_SENT),
+    ]  # fmt: skip
+    assert [round(t - rec.unix_s(now), 3) for t, _, _ in got] == [-5.02, -5.0, -4.99]
+    assert rec.stats.stamps_raised == 0
+
+    # newer than the holdback: held, then written at the close
+    rec.packet_out(hb, now)
+    rec._drain()
+    assert len(list(read_tlog(folder / "flight.tlog"))) == 3
+    # older than what is on disk (read later than the holdback): the last time, counted
+    rec.packet_in(incoming, now - 6.0)
+    rec.close({})
+    got = _pymavlink_times(folder / "flight.tlog")
+    times = [t for t, _, _ in got]
+    assert times == sorted(times) and len(got) == 5
+    assert got[3][1:] == ("ATTITUDE", LINK_VEHICLE)  # its link number kept
+    assert 0 < got[3][0] - got[2][0] < 5e-6 and rec.stats.stamps_raised == 1
+    assert abs(got[4][0] - rec.unix_s(now)) < 5e-6
+
+
 class _StalledFile:
     """A file whose writes block until released: a disk that stopped answering."""
 
