@@ -18,7 +18,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from benchmarks import codec, compare, roundtrip, tick, view
+from benchmarks import codec, compare, cpu_split, roundtrip, tick, view
 from benchmarks.machine import machine_info
 
 DEFAULT_OUT = Path(__file__).resolve().parent / "results.json"
@@ -40,6 +40,8 @@ class Sizes:
     compare_rounds: int  # benchmarks.compare: every setup once per round
     compare_windows: int
     compare_window_s: float
+    split_rounds: int  # benchmarks.cpu_split: baseline and new, one window each
+    split_window_s: float
     view_rounds: int = 0  # the view's cost (benchmarks.view): rounds of none / 3 pages
     view_windows: int = 0
     view_window_s: float = 0.0
@@ -50,12 +52,12 @@ SIZES = {
     # 60 s at 30 Hz and at 250 Hz (6 windows of 10 s), ~10 s per headroom rate;
     # the comparison: 5 setups x 3 rounds x 2 windows of 10 s.
     "full": Sizes(6, 10.0, (30, 60, 120, 250, 500), 3, 3.5, True, 5, 1000, 150, 5, 20000,
-                  3, 2, 10.0, 3, 4, 5.0, True),
+                  3, 2, 10.0, 2, 15.0, 3, 4, 5.0, True),
     "quick": Sizes(3, 5.0, (30, 60, 120, 250, 500), 2, 2.5, True, 3, 400, 60, 3, 5000,
-                   2, 2, 5.0, 2, 3, 4.0, True),
+                   2, 2, 5.0, 1, 8.0, 2, 3, 4.0, True),
     # Smoke waits for steering too: only a steering tick writes a setpoint, and windows
     # that a busy machine let fall into the climb held none (no drift figure).
-    "smoke": Sizes(2, 0.6, (30, 250), 2, 0.6, True, 1, 30, 4, 1, 300, 1, 2, 0.6,
+    "smoke": Sizes(2, 0.6, (30, 250), 2, 0.6, True, 1, 30, 4, 1, 300, 1, 2, 0.6, 1, 0.6,
                    1, 2, 0.6, False),
 }
 
@@ -128,6 +130,10 @@ def collect(sizes: Sizes, use_mavproxy: bool, log: Any) -> dict[str, Any]:
                           sizes.wait_steer, log)  # fmt: skip
     figures.update(cmp["figures"])
     details["compare"] = {k: v for k, v in cmp.items() if k != "figures"}
+    log(f"CPU by stage, baseline and new: {sizes.split_rounds} x {sizes.split_window_s:g} s")
+    split = cpu_split.measure(sizes.split_rounds, sizes.split_window_s, log)
+    figures.update(split["figures"])
+    details["cpu_split"] = {k: v for k, v in split.items() if k != "figures"}
     if sizes.view_rounds:
         vw = view.measure(sizes.view_rounds, sizes.view_windows, sizes.view_window_s,
                           sizes.wait_steer, sizes.view_browser, log)

@@ -32,6 +32,11 @@ FIGURES = [
     *(f"ratio_{m}_{setup}_over_baseline" for m in ("cpu_30hz", "own_work_p99")
       for setup in ("new", "uvloop_only", "fastpath_only")),
     "ratio_jitter_p99_30hz_realtime_over_without", "realtime_granted",
+    # where the CPU goes, by stage (benchmarks.cpu_split)
+    *(f"cpu_split_{setup}_{k}_pct" for setup in ("baseline", "new") for k in (
+        "process", "main_thread", "records_thread", "telemetry", "device_reads", "feedback",
+        "tick", "rest")),
+    "ratio_cpu_30hz_new_if_loop_free_over_baseline",
     "codec_encode_flyer_msgs_per_s", "codec_encode_pymavlink_msgs_per_s",
     "codec_decode_flyer_msgs_per_s", "codec_decode_pymavlink_msgs_per_s",
     "ratio_codec_encode_flyer_over_pymavlink", "ratio_codec_decode_flyer_over_pymavlink",
@@ -76,6 +81,11 @@ def test_bench_smoke_writes_every_figure(tmp_path):
     assert figures["codec_decode_flyer_msgs_per_s"]["median"] > 0
     assert result["details"]["roundtrip"]["lost"]["flyer"] == 0
     assert result["details"]["roundtrip"]["lost"]["flyer_baseline"] == 0
+    # the split charged the main thread's CPU to its stages: the tick and telemetry ran
+    for setup in ("baseline", "new"):
+        assert figures[f"cpu_split_{setup}_tick_pct"]["median"] > 0, setup
+        assert figures[f"cpu_split_{setup}_telemetry_pct"]["median"] > 0, setup
+    assert not result["details"]["cpu_split"]["failures"]
     # each setup of the comparison really ran as asked (its process says how it ran)
     ran = result["details"]["compare"]["setups_ran"]
     setups = {name: fig["setup"] for name, fig in ran.items()}
