@@ -57,7 +57,7 @@ log = structlog.get_logger("flyer.records")
 CONFIG_FILE, TLOG_FILE, EVENTS_FILE, SUMMARY_FILE = (
     "config.yaml", "flight.tlog", "events.jsonl", "summary.json",
 )  # fmt: skip
-FLUSH_INTERVAL_S = 0.25  # the brief: at least every 0.5 s
+FLUSH_INTERVAL_S = 0.25  # the brief: at least every 0.5 s (the tlog's holdback adds 0.1)
 MAX_PENDING_BYTES = 16 << 20  # about a minute of a 30 Hz flight, if the disk stalls
 EVENT_BYTES_ESTIMATE = 160  # an event line, for the memory bound (encoded in the thread)
 CLOSE_TIMEOUT_S = 0.5
@@ -267,8 +267,10 @@ class FlightRecorder:
             packets, self._packets = self._packets, []
             events, self._events = self._events, []
             self._pending_bytes = 0
+            # what is appended from now on was read from now on: the holdback counts from here
+            now_unix_s = time.monotonic() + self._offset_s
         if packets or self._held:
-            packets = self._in_time_order(packets, final)
+            packets = self._in_time_order(packets, None if final else now_unix_s)
             if packets:
                 self._write(self._tlog, b"".join(packets))
         if events:
@@ -280,22 +282,24 @@ class FlightRecorder:
             self._write(self._events_file, b"".join(lines))
         self.stats.flushes += 1
 
-    def _in_time_order(self, packets: list[bytes], final: bool) -> list[bytes]:
-        """The records to write now, in time order; the newest held back unless final."""
+    def _in_time_order(self, packets: list[bytes], now_unix_s: float | None) -> list[bytes]:
+        """The records to write now, in time order; those newer than the holdback before
+        `now_unix_s` (the batch's taking) held for the next, unless None (the last)."""
         packets = self._held + packets
         packets.sort(key=record_stamp)  # stable: one stamp keeps the order of appends
         self._held = []
-        if not final:
-            cut = int((time.monotonic() + self._offset_s - TLOG_HOLDBACK_S) * 1e6)
+        if now_unix_s is not None:
+            cut = int((now_unix_s - TLOG_HOLDBACK_S) * 1e6)
             keep = bisect.bisect_right(packets, cut, key=record_stamp)
             packets, self._held = packets[:keep], packets[keep:]
         last = self._last_stamp
         for i, record in enumerate(packets):
             stamp = record_stamp(record)
-            if stamp < last:  # read after the holdback: the previous write's time, counted
+            if stamp < last:  # read after the holdback: the previous write's time
+                if stamp >> 2 < last >> 2:  # (not a mere link number within one stamp)
+                    self.stats.stamps_raised += 1
                 packets[i] = record = restamped(record, last)
                 stamp = record_stamp(record)
-                self.stats.stamps_raised += 1
             last = stamp
         self._last_stamp = last
         return packets

@@ -55,6 +55,9 @@ async def test_flight_tlog_has_every_packet_both_ways_for_pymavlink(fly, make_co
     assert by_link[LINK_SENT] == ep.packets_out
     # ...each with its time: within the flight, in order per direction.
     stamps = [m._timestamp for m in msgs]
+    # the file goes forward in time, both directions together (the tick reads the link
+    # once a period: packets are appended after setpoints sent later than they arrived)
+    assert stamps == sorted(stamps)
     assert t_start_unix - 0.5 < min(stamps) and max(stamps) < t_end_unix + 0.5
     for link in (LINK_VEHICLE, LINK_SENT):
         ts = [m._timestamp for m in msgs if m._link == link]

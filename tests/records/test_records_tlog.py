@@ -296,8 +296,9 @@ def test_packets_read_late_are_written_in_time_order(tmp_path):
     assert [round(t - rec.unix_s(now), 3) for t, _, _ in got] == [-5.02, -5.0, -4.99]
     assert rec.stats.stamps_raised == 0
 
-    # newer than the holdback: held, then written at the close
-    rec.packet_out(hb, now)
+    # newer than the holdback: held, then written at the close (stamped ahead, so that
+    # no pause of this test can age it past the holdback)
+    rec.packet_out(hb, now + 60.0)
     rec._drain()
     assert len(list(read_tlog(folder / "flight.tlog"))) == 3
     # older than what is on disk (read later than the holdback): the last time, counted
@@ -308,7 +309,7 @@ def test_packets_read_late_are_written_in_time_order(tmp_path):
     assert times == sorted(times) and len(got) == 5
     assert got[3][1:] == ("ATTITUDE", LINK_VEHICLE)  # its link number kept
     assert 0 < got[3][0] - got[2][0] < 5e-6 and rec.stats.stamps_raised == 1
-    assert abs(got[4][0] - rec.unix_s(now)) < 5e-6
+    assert abs(got[4][0] - rec.unix_s(now + 60.0)) < 5e-6
 
 
 class _StalledFile:
