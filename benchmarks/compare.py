@@ -17,6 +17,7 @@ the rounds is reported with its spread.
 
 from __future__ import annotations
 
+import subprocess
 from typing import Any
 
 from benchmarks.stats import runs
@@ -78,7 +79,7 @@ def measure(rounds: int, windows: int, window_s: float, wait_steer: bool,
                 try:
                     fig = tick_run(30.0, windows, window_s, wait_steer, SETUPS[name])
                     break
-                except RuntimeError as exc:
+                except (RuntimeError, OSError, ValueError, subprocess.SubprocessError) as exc:
                     failures.append(f"round {r + 1} {name}{again}: {exc}")
                     if log is not None and not again:
                         log(f"  round {r + 1}/{rounds}: {name} failed ({exc}); once more")

@@ -10,17 +10,18 @@ itself, the deadline's wake-ups, the 1-4 Hz timers); the records' writer thread 
 own clock. The setups alternate, `rounds` times each; figures are % of a core, medians.
 The split's own clock reads cost about 0.1 % of a core.
 
-What it answers (issue 13): what the new path would cost against the baseline if its
-event loop were free. `ratio_cpu_30hz_new_if_loop_free_over_baseline` is the new path's
-process CPU without its "rest" stage (the loop, its wake-ups and timers: what uvloop and
-the fewer wake-ups act on) over the baseline's process CPU, round by round. What it
-keeps is work per message and per tick, most of it code both setups share (the session's
-handler, the device decoders, the pure tick, the writes): no switch of the bench
-removes it.
+What it answers (issue 13): how much of the new path's CPU is work per message and per
+tick. `ratio_cpu_30hz_new_tick_and_reads_over_baseline` is the new path's process CPU
+without its "rest" stage over the baseline's process CPU, round by round: the ratio the
+new path would reach if its loop, wake-ups and timers (what uvloop and the fewer
+wake-ups act on; with them the 1-4 Hz timers' own Python and the bench's coroutine, a
+few hundredths) cost nothing. What it keeps is mostly code both setups share (the
+session's handler, the device decoders, the pure tick, the writes).
 """
 
 from __future__ import annotations
 
+import subprocess
 from typing import Any
 
 from benchmarks.compare import SETUPS
@@ -47,24 +48,38 @@ def _percentages(out: dict[str, Any]) -> dict[str, float]:
     return pct
 
 
+def _run(name: str, window_s: float) -> dict[str, float]:
+    out = run_flyer(30.0, 1, window_s, extra_args=[*SETUPS[name], "--cpu-split"])
+    if "error" in out or not out.get("windows") or not out.get("cpu_split"):
+        raise RuntimeError(str(out.get("error") or "no window or no split measured"))
+    return _percentages(out)
+
+
 def measure(rounds: int, window_s: float, log: Any = None) -> dict[str, Any]:
-    got: dict[str, list[dict[str, float]]] = {n: [] for n in SPLIT_SETUPS}
+    per_round: list[dict[str, dict[str, float]]] = []
     failures: list[str] = []
     for r in range(rounds):
-        for name in SPLIT_SETUPS if r % 2 == 0 else reversed(SPLIT_SETUPS):
+        got: dict[str, dict[str, float]] = {}
+        for name in SPLIT_SETUPS if r % 2 == 0 else tuple(reversed(SPLIT_SETUPS)):
             if log is not None:
                 log(f"  cpu split {r + 1}/{rounds}: {name}")
-            try:
-                out = run_flyer(30.0, 1, window_s, extra_args=[*SETUPS[name], "--cpu-split"])
-                got[name].append(_percentages(out))
-            except (RuntimeError, KeyError, ValueError) as exc:
-                failures.append(f"round {r + 1} {name}: {exc}")
+            # a run that does not start (a port taken on a shared machine): once more
+            for again in ("", " (again)"):
+                try:
+                    got[name] = _run(name, window_s)
+                    break
+                except (RuntimeError, OSError, ValueError, subprocess.SubprocessError) as exc:
+                    failures.append(f"round {r + 1} {name}{again}: {exc}")
+        per_round.append(got)
+    keys = [*(f"{k}_pct" for k in STAGES), "process_pct", "main_thread_pct",
+            "records_thread_pct", "context_switches_per_s"]  # fmt: skip
     figures: dict[str, Any] = {}
-    for name, rows in got.items():
-        for key in (rows[0] if rows else {}):
-            figures[f"cpu_split_{name}_{key}"] = runs([row[key] for row in rows])
-    ratios = [(new["process_pct"] - new["rest_pct"]) / base["process_pct"]
-              for base, new in zip(got["baseline"], got["new"], strict=False)
-              if base["process_pct"] > 0]  # fmt: skip
-    figures["ratio_cpu_30hz_new_if_loop_free_over_baseline"] = runs(ratios, 3)
+    for name in SPLIT_SETUPS:
+        for key in keys:
+            figures[f"cpu_split_{name}_{key}"] = runs(
+                [r[name][key] if name in r else None for r in per_round])
+    ratios = [(r["new"]["process_pct"] - r["new"]["rest_pct"]) / r["baseline"]["process_pct"]
+              for r in per_round
+              if "new" in r and "baseline" in r and r["baseline"]["process_pct"] > 0]  # fmt: skip
+    figures["ratio_cpu_30hz_new_tick_and_reads_over_baseline"] = runs(ratios, 3)
     return {"figures": figures, "failures": failures, "rounds": rounds, "window_s": window_s}

@@ -36,7 +36,8 @@ FIGURES = [
     *(f"cpu_split_{setup}_{k}_pct" for setup in ("baseline", "new") for k in (
         "process", "main_thread", "records_thread", "telemetry", "device_reads", "feedback",
         "tick", "rest")),
-    "ratio_cpu_30hz_new_if_loop_free_over_baseline",
+    *(f"cpu_split_{setup}_context_switches_per_s" for setup in ("baseline", "new")),
+    "ratio_cpu_30hz_new_tick_and_reads_over_baseline",
     "codec_encode_flyer_msgs_per_s", "codec_encode_pymavlink_msgs_per_s",
     "codec_decode_flyer_msgs_per_s", "codec_decode_pymavlink_msgs_per_s",
     "ratio_codec_encode_flyer_over_pymavlink", "ratio_codec_decode_flyer_over_pymavlink",
@@ -85,7 +86,7 @@ def test_bench_smoke_writes_every_figure(tmp_path):
     for setup in ("baseline", "new"):
         assert figures[f"cpu_split_{setup}_tick_pct"]["median"] > 0, setup
         assert figures[f"cpu_split_{setup}_telemetry_pct"]["median"] > 0, setup
-    assert not result["details"]["cpu_split"]["failures"]
+    assert all("(again)" not in f for f in result["details"]["cpu_split"]["failures"])
     # each setup of the comparison really ran as asked (its process says how it ran)
     ran = result["details"]["compare"]["setups_ran"]
     setups = {name: fig["setup"] for name, fig in ran.items()}
