@@ -110,9 +110,14 @@ class Flight:
                 raise AssertionError(f"{what} not reached within {timeout_s} s")
             await asyncio.sleep(0.02)
 
-    async def finish(self, timeout_s: float = 3.0) -> dict[str, Any]:
+    async def finish(self, timeout_s: float = 30.0) -> dict[str, Any]:
+        """Ask the daemon to stop; its summary. `timeout_s` is only a hang guard (the
+        shutdown's own time is a benchmark's figure, not a test's verdict)."""
         self.stop.set()
-        return await asyncio.wait_for(self.task, timeout_s)
+        try:
+            return await asyncio.wait_for(self.task, timeout_s)
+        except TimeoutError:
+            raise AssertionError(f"the daemon did not stop within {timeout_s} s") from None
 
 
 @pytest.fixture

@@ -75,6 +75,7 @@ class TelemetryMixin:
     """Message builders: `builder(now_s) -> message | None` (None: not sent now)."""
 
     cfg: SimConfig
+    ekf_ready_s: float
     _ep: MavlinkEndpoint | None
     _dyn: QuadDynamics
     _boot_s: float
@@ -142,7 +143,7 @@ class TelemetryMixin:
         assert self._ep is not None
         s = self._dyn.state
         lat, lon = self._lat_lon_e7()
-        fixed = now_s - self._boot_s >= 0.5 * self.cfg.ekf_ready_s
+        fixed = now_s - self._boot_s >= 0.5 * self.ekf_ready_s
         return self._ep.mav.gps_raw_int_encode(
             int((now_s - self._boot_s) * 1e6), 3 if fixed else 1, lat, lon,
             _clamp_int((self.cfg.home_alt_m + s.altitude_m) * 1000.0, -2**31, 2**31 - 1),
@@ -197,7 +198,7 @@ class TelemetryMixin:
         since_boot = now_s - self._boot_s
         if self.ekf_ready(now_s):
             flags, variance = EKF_HEALTHY_FLAGS, 0.02
-        elif since_boot >= 0.5 * self.cfg.ekf_ready_s:
+        elif since_boot >= 0.5 * self.ekf_ready_s:
             flags, variance = mavlink2.EKF_ATTITUDE | mavlink2.EKF_CONST_POS_MODE, 0.8
         else:
             flags, variance = mavlink2.EKF_UNINITIALIZED, 1.0

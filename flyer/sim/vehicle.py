@@ -183,6 +183,11 @@ class SimVehicle(TelemetryMixin):
         self.signing: VehicleSigning | None = None  # the port's signing, made in run()
         # None: ArduCopter's timing (ARMING_DELAY_S, MOT_SPOOL_TIME, TAKEOFF_RAMP_S)
         self._spool_up_override_s = spool_up_s
+        # The estimator's readiness (s after boot) and the refusal of a takeoff after
+        # arming (s), from the config; a test may move them mid-run, so that a refusal
+        # ends on its signal (after the vehicle refused once) rather than at a time.
+        self.ekf_ready_s = cfg.ekf_ready_s
+        self.takeoff_refuse_s = cfg.takeoff_refuse_s
         self._track_period_s = 1.0 / track_hz if track_hz > 0 else math.inf
 
         self._dyn = QuadDynamics(
@@ -389,7 +394,7 @@ class SimVehicle(TelemetryMixin):
 
     def ekf_ready(self, now_s: float | None = None) -> bool:
         t = self._now_s if now_s is None else now_s
-        return not self.rebooting and t - self._boot_s >= self.cfg.ekf_ready_s
+        return not self.rebooting and t - self._boot_s >= self.ekf_ready_s
 
     def truth(self) -> TruthSample:
         """A snapshot of where the vehicle really is, now."""
@@ -778,9 +783,9 @@ class SimVehicle(TelemetryMixin):
         """What AP_Arming_Copter's checks would say now (the subset this vehicle models)."""
         reasons = []
         since_boot = t - self._boot_s
-        if since_boot < 0.5 * self.cfg.ekf_ready_s:
+        if since_boot < 0.5 * self.ekf_ready_s:
             reasons.append("EKF attitude is bad")
-        elif since_boot < self.cfg.ekf_ready_s:
+        elif since_boot < self.ekf_ready_s:
             reasons.append("Need Position Estimate")
         if self.failsafe.active:
             reasons.append("GCS failsafe on")
@@ -849,7 +854,7 @@ class SimVehicle(TelemetryMixin):
         dyn = self._dyn
         if self.mode is not CopterMode.GUIDED or not dyn.armed or not dyn.landed:
             return mavlink2.MAV_RESULT_FAILED
-        if self._armed_at_s is None or t - self._armed_at_s < self.cfg.takeoff_refuse_s:
+        if self._armed_at_s is None or t - self._armed_at_s < self.takeoff_refuse_s:
             return mavlink2.MAV_RESULT_FAILED  # silently, as the real one does
         altitude_m = p[6]
         spool_s = self._spool_up_override_s

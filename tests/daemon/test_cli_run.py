@@ -10,6 +10,10 @@ from pathlib import Path
 
 import yaml
 
+from flyer.daemon import STOP_SETPOINTS
+from flyer.records.events import read_events
+from flyer.records.tlog import read_tlog
+
 ROOT = Path(__file__).resolve().parents[2]
 
 
@@ -73,17 +77,32 @@ def test_sigterm_mid_flight_exits_zero_and_writes_the_summary(tmp_path):
     else:
         proc.kill()
         raise AssertionError("never started steering: " + "".join(seen[-20:]))
-    t0 = time.monotonic()
     proc.send_signal(signal.SIGTERM)
-    proc.wait(timeout=10)
-    elapsed_s = time.monotonic() - t0
-    rest = proc.stderr.read()
+    # It must end by itself (how soon, the design's 1 s, is a benchmark's figure, not this
+    # test's verdict): the wait is only a hang guard.
+    try:
+        _out, rest = proc.communicate(timeout=60)
+    except subprocess.TimeoutExpired:
+        proc.kill()
+        proc.communicate()
+        raise AssertionError("flyer did not exit within 60 s of SIGTERM") from None
     assert proc.returncode == 0, rest[-2000:]
     assert "Traceback" not in rest
-    assert elapsed_s < 3.0  # design: 1 s; loose on a shared machine, see the bench
     s = json.loads(summary.read_text())
     assert s["commands_sent"] > 0
-    assert "stopping: zero-velocity setpoints, then closing" in rest
+    events = [json.loads(ln)["event"] for ln in rest.splitlines() if ln.startswith("{")]
+    assert "stopping: zero-velocity setpoints, then closing" in events
+    assert events[-1] == "stopped", events[-5:]
+    # The stop's path ran to its end: zero-velocity setpoints last, every setpoint in the
+    # tlog, the records closed clean (the summary is written on a clean exit only).
+    (folder,) = (tmp_path / "flights").iterdir()
+    sent = [m for _, m in read_tlog(folder / "flight.tlog", ["SET_POSITION_TARGET_LOCAL_NED"])]
+    assert len(sent) == s["commands_sent"] == s["sim_vehicle"]["setpoints"]
+    assert all(m.vx == m.vy == m.vz == m.yaw_rate == 0.0 for m in sent[-STOP_SETPOINTS:])
+    assert any(m.vx != 0.0 for m in sent), "it never steered"
+    assert json.loads((folder / "summary.json").read_text())["commands_sent"] == s["commands_sent"]
+    last = list(read_events(folder / "events.jsonl"))[-1]
+    assert last["kind"] == "stop" and last["clean"] is True, last
 
 
 def test_run_with_a_bad_config_is_one_line_and_exit_2(tmp_path):

@@ -5,7 +5,7 @@ import math
 import pytest
 from pymavlink.dialects.v20 import ardupilotmega as mav
 
-from flyer.daemon import Phase
+from flyer.daemon import STOP_SETPOINTS, Phase
 from flyer.safety.envelope import STOP_SHORT_M, stop_distance_m
 from flyer.sim.vehicle import CopterMode
 
@@ -21,17 +21,33 @@ def steering_setpoints(flight, since_s=None):
     ]
 
 
+def refused(vehicle, command):
+    """Whether the vehicle has refused `command` (MAV_RESULT_FAILED) at least once."""
+    return any(c.command == command and c.result == mav.MAV_RESULT_FAILED for c in vehicle.commands)
+
+
 @pytest.mark.parametrize("mode", ["attitude", "angular_velocity"])
 async def test_takes_off_through_refusals_and_flies_at_speed(fly, make_config, mode):
     # ready_timeout_s tiny: flyer tries to arm before the estimator is ready, so the
     # vehicle refuses arming (with its PreArm reason) as well as the early takeoff.
+    # The refusals end on this test's signal, once the vehicle has refused each at least
+    # once, not at a time: by time, whether the takeoff was refused depended on where
+    # flyer's arming retries fell against the vehicle's 1 Hz heartbeat (the one that shows
+    # it armed, after which flyer sends the takeoff), which machine load moved.
     cfg = make_config(
         controller={"mode": mode},
         vehicle={"auto_takeoff": {"ready_timeout_s": 0.05}},
-        sim={"ekf_ready_s": 2.5},
+        sim={"ekf_ready_s": 120, "takeoff_refuse_s": 60},  # beyond every wait below
     )
     flight = await fly(cfg)
     vehicle = flight.vehicle
+    arm, takeoff = mav.MAV_CMD_COMPONENT_ARM_DISARM, mav.MAV_CMD_NAV_TAKEOFF
+    await flight.until(lambda: refused(vehicle, arm), 20, "an arming refused")
+    assert not vehicle.armed
+    vehicle.ekf_ready_s = 0.0  # the estimator is ready now
+    await flight.until(lambda: refused(vehicle, takeoff), 20, "a takeoff refused")
+    assert vehicle.armed and vehicle.truth().altitude_m < 0.1  # refused on the ground
+    vehicle.takeoff_refuse_s = 0.0  # the next takeoff is accepted
     await flight.until(lambda: flight.daemon.phase == Phase.STEER, 20, "steering")
     t_steer = vehicle.truth().t_s
     await flight.until(lambda: vehicle.truth().t_s - t_steer > 5.0, 10, "5 s of steering")
@@ -39,9 +55,6 @@ async def test_takes_off_through_refusals_and_flies_at_speed(fly, make_config, m
 
     # The vehicle refused arming (estimator) and takeoff (just armed) first: flyer retried.
     results = [(c.command, c.result) for c in vehicle.commands]
-    arm, takeoff = mav.MAV_CMD_COMPONENT_ARM_DISARM, mav.MAV_CMD_NAV_TAKEOFF
-    assert (arm, mav.MAV_RESULT_FAILED) in results
-    assert (takeoff, mav.MAV_RESULT_FAILED) in results
     assert (takeoff, mav.MAV_RESULT_ACCEPTED) in results
     assert "takeoff: FAILED" in summary["takeoff"]["refusals"]
     assert "arm: FAILED" in summary["takeoff"]["refusals"]
@@ -121,16 +134,19 @@ async def test_shutdown_stops_steering_and_closes(fly, make_config):
     vehicle = flight.vehicle
     await flight.until(lambda: flight.daemon.phase == Phase.STEER, 20, "steering")
     await flight.until(lambda: len(steering_setpoints(flight)) > 15, 5, "steering setpoints")
-    loop_time = __import__("asyncio").get_running_loop().time
-    t0 = loop_time()
-    summary = await flight.finish(timeout_s=3.0)
-    elapsed_s = loop_time() - t0
+    n_before = len(vehicle.setpoints)
+    # It ends by itself: the shutdown event, then the stop's own path (no cancellation);
+    # how long that takes (the design: 1 s) is a figure for a benchmark, not a verdict here.
+    summary = await flight.finish(timeout_s=30.0)
     # The last setpoints the vehicle got are zero velocity: the drone stops, not coasts.
-    last = list(vehicle.setpoints)[-3:]
-    assert all(r.vx_mps == r.vy_mps == r.vz_mps == r.yaw_rate_rps == 0.0 for r in last)
-    assert all(r.obeyed for r in last)
+    # The tick sent them, one a tick, STOP_SETPOINTS of them (a stale one in flight at the
+    # stop aside), then the link closed: nothing after.
+    after = list(vehicle.setpoints)[n_before:]
+    zeros = [r for r in after if r.vx_mps == r.vy_mps == r.vz_mps == r.yaw_rate_rps == 0.0]
+    assert len(zeros) >= STOP_SETPOINTS and after[-len(zeros):] == zeros, after
+    assert all(r.obeyed for r in zeros)
+    assert flight.daemon.phase == Phase.STOPPING
     assert not flight.daemon.session.endpoint.connected
-    assert elapsed_s < 2.0  # the design says 1 s; loose here, measured by the bench
     assert summary["duration_s"] > 0
 
 

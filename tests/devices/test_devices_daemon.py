@@ -2,8 +2,10 @@
 devices, the gimbal stream; a paddle cable pulled out and put back mid-flight."""
 
 import asyncio
+import itertools
 import math
 import time
+from dataclasses import dataclass
 from pathlib import Path
 
 import pytest
@@ -34,6 +36,40 @@ def record_calls(obj, name):
     return calls
 
 
+@dataclass(frozen=True, slots=True)
+class TickSeen:
+    phase: Phase
+    link_owned: bool  # the tick reads the vehicle's link itself
+    sent_seq: int  # MAVLink sequence number of the vehicle's last packet sent
+    handled_seq: int | None  # and of the last the daemon had handled
+
+
+def spy_ticks(d, vehicle) -> list[TickSeen]:
+    """At each controller step: the newest packet the vehicle had sent and the newest the
+    daemon had handled, by MAVLink sequence number (both in this event loop: nothing is
+    sent between a tick's read of the link and its step). The steps' state is the
+    vehicle's newest by count, not by an age a loaded machine stretches."""
+    handled: list[int | None] = [None]
+    on_packet = d.session.on_packet
+
+    def packet(msg, t_rx_s):
+        if msg.get_srcSystem() == vehicle.system_id:
+            handled[0] = msg.get_seq()
+        on_packet(msg, t_rx_s)
+
+    d.session.on_packet = packet
+    ticks: list[TickSeen] = []
+    step = d.controller.step
+
+    def spy(inputs):
+        ticks.append(TickSeen(inputs.phase, d._tick_link is not None,
+                              (vehicle._ep.mav.seq - 1) % 256, handled[0]))  # fmt: skip
+        return step(inputs)
+
+    d.controller.step = spy
+    return ticks
+
+
 @pytest.mark.parametrize(("few_wakeups", "one_wake"), [(True, None), (True, True), (False, False)],
                          ids=["tick-reads", "tick-reads-one-wake", "wakeups-as-before"])
 async def test_sim_devices_fly_through_every_device_path(fly, make_config, monkeypatch,
@@ -49,6 +85,7 @@ async def test_sim_devices_fly_through_every_device_path(fly, make_config, monke
     feedback_calls = record_calls(d.platform, "update")
     await flight.until(lambda: d.gimbal_out is not None, 5, "devices started")
     aim_calls = record_calls(d.gimbal_out.aim, "update")
+    ticks = spy_ticks(d, vehicle)
     await flight.until(lambda: d.phase == Phase.STEER, 20, "steering")
     t_steer = time.monotonic()
     await flight.until(lambda: time.monotonic() - t_steer > 3.0, 10, "3 s of steering")
@@ -57,8 +94,16 @@ async def test_sim_devices_fly_through_every_device_path(fly, make_config, monke
     link = d.session.endpoint
     transport = link._transport
     assert (d._tick_link is link and transport._owned) == few_wakeups
-    assert time.monotonic() - d.session.telemetry_t_s < 0.5
     summary = await flight.finish()
+    steering = [t for t in ticks if t.phase == Phase.STEER]
+    assert len(steering) > 60
+    for prev, tick in itertools.pairwise(steering):
+        if few_wakeups:  # the tick read the link (since the tick before): up to its step
+            assert tick.link_owned and prev.link_owned
+            assert tick.handled_seq == tick.sent_seq, (prev, tick)
+        else:  # the loop reads it between ticks: up to the tick before, at least
+            assert not tick.link_owned
+            assert (tick.handled_seq - prev.sent_seq) % 256 < 128, (prev, tick)
     # given back to the loop at the stop, before the link closed (the stop's answers)
     assert d._tick_link is None and not transport._owned
     dev = summary["devices"]
