@@ -3,8 +3,9 @@
 Connects exactly as `flyer run` would, steers nothing, changes nothing on the vehicle
 (unless --apply-params sets the parameter profile), and prints one line per check,
 PASS / WARN / FAIL with the reason, then a verdict. Exit 0: all pass; 1: warnings;
-2: a failure, a config error, Ctrl-C (INTERRUPTED: nothing verified) or an unexpected
-error (one line, no verdict). Progress goes to stderr while it waits.
+2: a failure, a config error, Ctrl-C before the verdict (INTERRUPTED: nothing verified)
+or an unexpected error (one line, no verdict). A Ctrl-C after the verdict changes
+nothing: the exit status is the verdict's. Progress goes to stderr while it waits.
 """
 
 from __future__ import annotations
@@ -12,7 +13,9 @@ from __future__ import annotations
 import argparse
 import asyncio
 import json
+import signal
 import sys
+import threading
 import time
 from pathlib import Path
 from typing import Any
@@ -28,6 +31,17 @@ def _one_line(exc: BaseException) -> str:
         exc = exc.exceptions[0]
     text = " ".join(str(exc).split())
     return f"{type(exc).__name__}: {text}" if text else type(exc).__name__
+
+
+def _verdict_given() -> None:
+    """From the verdict to the process's end a Ctrl-C changes nothing: the exit status is
+    the verdict's. SIGINT is ignored, not handled: the interpreter's teardown (~0.1 s after
+    the verdict here) puts a handled SIGINT back to its default action, and a Ctrl-C then
+    ended the process by the signal (exit -2, 130 in a shell) whatever the verdict; an
+    ignored one it leaves ignored (CPython's _PySignal_Fini). A Ctrl-C already pending is
+    raised here, before the verdict: INTERRUPTED."""
+    if threading.current_thread() is threading.main_thread():
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
 
 
 def register(sub: Any) -> None:
@@ -48,6 +62,14 @@ def register(sub: Any) -> None:
 
 
 def cmd_preflight(args: argparse.Namespace) -> int:
+    try:
+        return _preflight(args)
+    except KeyboardInterrupt:  # Ctrl-C before the verdict (loading, the checks' lines)
+        print(INTERRUPTED)
+        return EXIT_USAGE
+
+
+def _preflight(args: argparse.Namespace) -> int:
     cfg = load_or_report(args.config)
     if cfg is None:
         return EXIT_USAGE
@@ -88,6 +110,7 @@ def cmd_preflight(args: argparse.Namespace) -> int:
             print(f"      {'':<{width}}  - {note}")
     verdict = verdict_line(checks)
     status = exit_status(checks)
+    _verdict_given()
     print(verdict)
     print("not checked by flyer: propellers (tight, right way round, undamaged), battery "
           "connectors and straps, airspace and permissions, weather (docs/safety.md)")

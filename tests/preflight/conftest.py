@@ -43,3 +43,14 @@ def _logging_restored():
     saved = structlog.get_config()
     yield
     structlog.configure(**saved)
+
+
+@pytest.fixture(autouse=True)
+def _ctrl_c_restored():
+    """`flyer preflight` ignores SIGINT from its verdict to the process's end: in process
+    (these tests call `main`), put the handler back."""
+    import signal
+
+    saved = signal.getsignal(signal.SIGINT)
+    yield
+    signal.signal(signal.SIGINT, saved)

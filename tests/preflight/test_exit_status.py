@@ -2,10 +2,13 @@
 ours are a failure (2) with one line, never READY (0) and never a traceback."""
 
 import asyncio
+import json
 import os
+import select
 import signal
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import pytest
@@ -79,6 +82,130 @@ def test_ctrl_c_while_it_waits_is_no_verdict_and_exit_2(tmp_path, wait):
     assert status == 2, (out, err)
     assert out.splitlines() == [INTERRUPTED], out
     assert "Traceback" not in err
+
+
+# (config, its changes, the verdict line, its exit status): a Ctrl-C after the verdict
+# changes nothing, whichever the verdict
+VERDICTS = {
+    "READY": (SIM_YAML, {}, "READY (", 0),
+    "NOT READY": (SIM_YAML, {"sim": {"ekf_ready_s": 120}}, "NOT READY (", 2),
+}
+
+
+def _read_fifo(fd: int, proc: subprocess.Popen, timeout_s: float) -> bytes:
+    """All a writer writes into the FIFO `fd` (opened non-blocking) until it closes it;
+    b"" if `proc` ends without ever writing (a FIFO no writer opened reports nothing)."""
+    data, end = b"", time.monotonic() + timeout_s
+    while time.monotonic() < end:
+        ready, _, _ = select.select([fd], [], [], 0.1)
+        chunk = os.read(fd, 65536) if ready else b""
+        data += chunk
+        if ready and not chunk and data:
+            return data  # the writer closed it
+        if not data and proc.poll() is not None:
+            return b""
+        if ready and not chunk:
+            time.sleep(0.01)
+    raise AssertionError(f"the --json FIFO not closed within {timeout_s} s")
+
+
+@pytest.mark.parametrize("verdict", list(VERDICTS))
+def test_ctrl_c_after_the_verdict_changes_nothing(tmp_path, verdict):
+    """Ctrl-C once the verdict is printed: the exit status is the verdict's, the --json
+    file is written whole, no INTERRUPTED, no traceback, not ended by the signal. --json
+    into a FIFO holds the process after its verdict until this test reads it, so the
+    SIGINT surely lands after the verdict and before the end, whatever the machine's load
+    (and a second one as it writes its file and exits)."""
+    base, sections, line, want = VERDICTS[verdict]
+    cfg = _config(tmp_path, base, **sections)
+    fifo = tmp_path / "preflight.json"
+    os.mkfifo(fifo)
+    env = {**os.environ, "PYTHONUNBUFFERED": "1"}
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "flyer", "preflight", "--config", cfg, "--wait-s", "3",
+         "--devices-s", "1", "--json", str(fifo)],
+        cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
+    fd = -1
+    try:
+        assert proc.stdout is not None
+        seen = []
+        for out_line in proc.stdout:  # the checks' lines, then the verdict
+            seen.append(out_line)
+            if out_line.startswith(line):
+                break
+        else:
+            raise AssertionError(f"no verdict {line!r}: {''.join(seen)}")
+        proc.send_signal(signal.SIGINT)  # it waits to open the FIFO, or is on its way there
+        fd = os.open(fifo, os.O_RDONLY | os.O_NONBLOCK)
+        doc = _read_fifo(fd, proc, 60)
+        proc.send_signal(signal.SIGINT)  # on its way out (or gone: then nothing)
+        out, err = proc.communicate(timeout=60)
+    finally:
+        if fd >= 0:
+            os.close(fd)
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+    out = "".join(seen) + out
+    assert proc.returncode == want, (proc.returncode, out, err)
+    assert INTERRUPTED not in out and "Traceback" not in out + err, (out, err)
+    assert doc, "the --json file was never written"
+    written = json.loads(doc)
+    assert written["verdict"].startswith(line) and written["exit_status"] == want
+
+
+# `flyer preflight` as `python -m flyer` runs it, held in the interpreter's teardown (an
+# object of __main__ whose finalizer waits on a FIFO: the modules are torn down after
+# CPython has put handled signals back to their default action)
+HELD_IN_TEARDOWN = r"""
+import os, select, sys
+hold = sys.argv.pop(1)
+class Hold:
+    def __del__(self, os=os, select=select, hold=hold):
+        fd = os.open(hold, os.O_RDONLY | os.O_NONBLOCK)  # a reader before the word
+        os.write(2, b"HELD IN TEARDOWN\n")
+        select.select([fd], [], [])  # until the test writes
+        os.close(fd)
+_hold = Hold()
+from flyer.cli import main
+raise SystemExit(main())
+"""
+
+
+def test_ctrl_c_in_the_exits_teardown_is_not_its_end(tmp_path):
+    """READY printed, the process tearing down: a Ctrl-C there ended it by the signal
+    (exit -2 here, 130 in a shell) with no word; the verdict's status stands."""
+    hold = tmp_path / "hold"
+    os.mkfifo(hold)
+    env = {**os.environ, "PYTHONUNBUFFERED": "1"}
+    proc = subprocess.Popen(
+        [sys.executable, "-c", HELD_IN_TEARDOWN, str(hold), "preflight", "--config", SIM_YAML,
+         "--wait-s", "10", "--devices-s", "1"],
+        cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
+    try:
+        assert proc.stderr is not None
+        seen = []
+        for line in proc.stderr:
+            seen.append(line)
+            if "HELD IN TEARDOWN" in line:
+                break
+        else:
+            raise AssertionError("never reached its teardown: " + "".join(seen[-20:]))
+        proc.send_signal(signal.SIGINT)
+        try:  # let it go on (ENXIO: nobody reads the FIFO any more: the signal ended it)
+            fd = os.open(hold, os.O_WRONLY | os.O_NONBLOCK)
+            os.write(fd, b"x")
+            os.close(fd)
+        except OSError:
+            pass
+        out, err = proc.communicate(timeout=60)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+    assert proc.returncode == 0, (proc.returncode, out, "".join(seen) + err)
+    assert any(ln.startswith("READY (") for ln in out.splitlines()), out
+    assert INTERRUPTED not in out and "Traceback" not in out + err
 
 
 def test_an_unexpected_error_in_the_checks_is_one_line_and_exit_2(monkeypatch, capsys):
