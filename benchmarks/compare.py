@@ -17,9 +17,9 @@ the rounds is reported with its spread.
 
 from __future__ import annotations
 
-import subprocess
 from typing import Any
 
+from benchmarks.rig import try_twice
 from benchmarks.stats import runs
 from benchmarks.tick import tick_run
 
@@ -72,17 +72,9 @@ def measure(rounds: int, windows: int, window_s: float, wait_steer: bool,
         for name in order:
             if log is not None:
                 log(f"  round {r + 1}/{rounds}: {name}")
-            fig = None
-            # a run that does not start (e.g. the simulated vehicle lost its port to another
-            # process on a shared machine): one more try, then the round goes on without it
-            for again in ("", " (again)"):
-                try:
-                    fig = tick_run(30.0, windows, window_s, wait_steer, SETUPS[name])
-                    break
-                except (RuntimeError, OSError, ValueError, subprocess.SubprocessError) as exc:
-                    failures.append(f"round {r + 1} {name}{again}: {exc}")
-                    if log is not None and not again:
-                        log(f"  round {r + 1}/{rounds}: {name} failed ({exc}); once more")
+            fig = try_twice(lambda n=name: tick_run(30.0, windows, window_s, wait_steer,
+                                                   SETUPS[n]),
+                            f"round {r + 1} {name}", failures, log)  # fmt: skip
             if fig is None:
                 continue
             got[name] = fig

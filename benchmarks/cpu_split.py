@@ -21,11 +21,10 @@ session's handler, the device decoders, the pure tick, the writes).
 
 from __future__ import annotations
 
-import subprocess
 from typing import Any
 
 from benchmarks.compare import SETUPS
-from benchmarks.rig import run_flyer
+from benchmarks.rig import run_flyer, try_twice
 from benchmarks.stats import runs
 
 SPLIT_SETUPS = ("baseline", "new")
@@ -63,13 +62,10 @@ def measure(rounds: int, window_s: float, log: Any = None) -> dict[str, Any]:
         for name in SPLIT_SETUPS if r % 2 == 0 else tuple(reversed(SPLIT_SETUPS)):
             if log is not None:
                 log(f"  cpu split {r + 1}/{rounds}: {name}")
-            # a run that does not start (a port taken on a shared machine): once more
-            for again in ("", " (again)"):
-                try:
-                    got[name] = _run(name, window_s)
-                    break
-                except (RuntimeError, OSError, ValueError, subprocess.SubprocessError) as exc:
-                    failures.append(f"round {r + 1} {name}{again}: {exc}")
+            fig = try_twice(lambda n=name: _run(n, window_s), f"round {r + 1} {name}",
+                            failures, log)  # fmt: skip
+            if fig is not None:
+                got[name] = fig
         per_round.append(got)
     keys = [*(f"{k}_pct" for k in STAGES), "process_pct", "main_thread_pct",
             "records_thread_pct", "context_switches_per_s"]  # fmt: skip

@@ -16,8 +16,9 @@ import socket
 import subprocess
 import sys
 import tempfile
+from collections.abc import Callable
 from pathlib import Path
-from typing import Any
+from typing import Any, TypeVar
 
 import yaml
 
@@ -135,6 +136,25 @@ def run_flyer(
                 for f in (proc.stdout, proc.stderr):
                     if f is not None:
                         f.close()
+
+
+T = TypeVar("T")
+RUN_FAILED = (RuntimeError, OSError, ValueError, subprocess.SubprocessError)
+
+
+def try_twice(run: Callable[[], T], label: str, failures: list[str],
+              log: Callable[[str], None] | None = None) -> T | None:  # fmt: skip
+    """`run()`, once more if it fails (a run that does not start: e.g. the simulated vehicle
+    lost its port to another process on a shared machine); None after two failures, each
+    in `failures`, so the round goes on without it."""
+    for again in ("", " (again)"):
+        try:
+            return run()
+        except RUN_FAILED as exc:
+            failures.append(f"{label}{again}: {exc}")
+            if log is not None and not again:
+                log(f"  {label} failed ({exc}); once more")
+    return None
 
 
 def cpu_count() -> int:

@@ -268,7 +268,7 @@ class FlightRecorder:
             events, self._events = self._events, []
             self._pending_bytes = 0
             # what is appended from now on was read from now on: the holdback counts from here
-            now_unix_s = time.monotonic() + self._offset_s
+            now_unix_s = self.unix_s(time.monotonic())
         if packets or self._held:
             packets = self._in_time_order(packets, None if final else now_unix_s)
             if packets:
