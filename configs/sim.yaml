@@ -53,6 +53,7 @@ inputs:
     source: scripted         # scripted (the figure-8 pilot below) | serial | ascii | joystick | none
     max_age_s: 0.2           # an older sample counts as lost: hands level (s)
     rate_hz: 50              # how often the scripted pilot moves its hands (Hz)
+    change_deg: 0.5          # a hand moved more than this (deg) is a change: its setpoint goes at once
     scripted:
       separation_m: 90       # distance between the two balloons (m)
       loop_radius_m: 32      # radius of the loop around each (m)
@@ -101,6 +102,7 @@ feedback:
     max_roll_deg: 25         # platform roll limit (deg)
     max_pitch_deg: 20        # platform pitch limit (deg)
     max_rate_dps: 40         # platform slew limit (deg/s): it never jerks
+    max_frame_hz: 60         # frames a second the platform takes at most (Hz)
   fan:
     full_speed_mps: 15       # flight speed at which the fan runs at full duty (m/s)
   gimbal:
@@ -110,6 +112,7 @@ feedback:
     yaw_limit_deg: 90        # gimbal yaw range, either side of the nose (deg)
     protocol: gimbal_manager # gimbal_manager | mount_control (old firmware)
     max_rate_dps: 180        # gimbal slew limit (deg/s)
+    rate_hz: 30              # gimbal commands a second at most (Hz)
 
 safety:
   floor_m: 20                # altitude floor above home (m), the paper's 20 m

@@ -146,3 +146,50 @@ class DeadlineTimer:
         if fd >= 0:
             self._loop.remove_reader(fd)
             os.close(fd)
+
+
+class Wakeup:
+    """`await wakeup.wait_until(t_s)`: back at the monotonic time `t_s` or as soon as an
+    input arrives (`set()`, from any callback of the loop), whichever comes first.
+
+    The arrival-driven steps wait on it (flyer.daemon): an input that arrives while they
+    wait is handled at the loop's next turn, not at a deadline. A `set()` while nobody
+    waits is kept for the next wait, so an arrival is never lost between two waits."""
+
+    __slots__ = ("_flag", "_loop", "_waiter", "wakeups")
+
+    def __init__(self) -> None:
+        self._loop: asyncio.AbstractEventLoop | None = None
+        self._waiter: asyncio.Future[None] | None = None
+        self._flag = False
+        self.wakeups = 0  # by an arrival (the deadlines' are not counted)
+
+    def set(self) -> None:
+        waiter = self._waiter
+        if waiter is not None:
+            self._waiter = None
+            if not waiter.done():
+                waiter.set_result(None)
+                self.wakeups += 1
+        else:
+            self._flag = True
+
+    async def wait_until(self, t_s: float) -> None:
+        if self._flag:  # arrived since the last wait
+            self._flag = False
+            await asyncio.sleep(0)
+            return
+        loop = self._loop = self._loop or asyncio.get_running_loop()
+        waiter = self._waiter = loop.create_future()
+        # the loop's own clock may be another base (uvloop: milliseconds): a delay, not a time
+        timer = loop.call_later(max(0.0, t_s - time.monotonic()), _wake, waiter)
+        try:
+            await waiter
+        finally:
+            timer.cancel()
+            self._waiter = None
+
+
+def _wake(waiter: asyncio.Future[None]) -> None:
+    if not waiter.done():
+        waiter.set_result(None)

@@ -343,6 +343,9 @@ class PaddlesConfig(_Model):
     source: Literal["scripted", "serial", "ascii", "joystick", "none"] = "scripted"
     max_age_s: float = Field(0.2, gt=0, le=10)
     rate_hz: float = Field(50.0, gt=0, le=1000)
+    # a sample that moves a hand by more than this from the last step's is a change of the
+    # hands: its setpoint goes out at once (flyer.control.pacer); less is a repeat
+    change_deg: float = Field(0.5, ge=0, le=10)
     scripted: Figure8Pilot = Field(default_factory=Figure8Pilot)
     serial: SerialDevice = Field(default_factory=SerialDevice)
     joystick: JoystickConfig = Field(default_factory=JoystickConfig)
@@ -392,6 +395,9 @@ class PlatformConfig(_Model):
     max_roll_deg: float = Field(25.0, gt=0, le=60)
     max_pitch_deg: float = Field(20.0, gt=0, le=60)
     max_rate_dps: float = Field(40.0, gt=0, le=500)
+    # the most frames a second the device takes: a vehicle packet's frame goes out when it
+    # arrives, within this (and at least at vehicle.rate_hz while nothing arrives)
+    max_frame_hz: float = Field(60.0, gt=0, le=1000)
 
 
 class FanConfig(_Model):
@@ -405,6 +411,9 @@ class GimbalConfig(_Model):
     pitch_max_deg: float = Field(30.0, ge=0, le=180)
     yaw_limit_deg: float = Field(90.0, gt=0, le=180)
     max_rate_dps: float = Field(180.0, gt=0, le=2000)
+    # gimbal commands a second at most (the radio's budget for them): one goes out when
+    # the head moves or a new setpoint turns the camera's base
+    rate_hz: float = Field(30.0, gt=0, le=500)
 
 
 class FeedbackConfig(_Model):

@@ -21,8 +21,9 @@ from typing import Any, ClassVar
 import structlog
 from pymavlink.dialects.v20 import ardupilotmega as mav
 
-from flyer.clock import DeadlineTimer, realtime_scheduled, sleep_until
+from flyer.clock import DeadlineTimer, Wakeup, realtime_scheduled, sleep_until
 from flyer.config import Config
+from flyer.control.pacer import Stream, hands_changed
 from flyer.control.tick import Controller, Phase, TickInputs, decide_phase
 from flyer.devices.gimbal import GimbalOutput, make_gimbal_output
 from flyer.devices.platform import PlatformOutput
@@ -48,6 +49,7 @@ from flyer.mapping.hands import HandsMapping
 from flyer.messages import FeedbackFrame, HeadPose, PaddleSample, VehicleState, VelocityCommand
 from flyer.records.gcs import GcsForwarder
 from flyer.records.writer import FlightRecorder, open_recorder
+from flyer.safety.envelope import Fence, fence_push, shape_with_pushes
 from flyer.safety.failsafe import Failsafes
 from flyer.safety.kill_switch import RECENTRE_KEY, RELEASE_KEY, watch_terminal_keys
 from flyer.vehicle.profile import VehicleParams
@@ -73,7 +75,7 @@ FAILSAFE_ACTIONS = {
 }
 
 
-# Phases in which the tick reads the vehicle's datagrams itself (FEW_WAKEUPS, a UDP
+# Phases in which the fixed tick reads the vehicle's datagrams itself (FIXED_TICK, a UDP
 # link): flying, where nothing waits on an answer (arming and the takeoff come before).
 TICK_READS_LINK = frozenset({Phase.STEER, Phase.CLIMB})
 TICK_READS_LINK_MIN_HZ = 20.0
@@ -132,14 +134,14 @@ def _tick_port(source: Any) -> DevicePort | None:
 class Daemon:
     """flyer's ground station for one vehicle."""
 
-    # Fewer wake-ups (issue 13): the tick reads the paddle and head ports itself (what is
-    # waiting, when it needs it) and sends the platform's frame from its own wake-up;
-    # flying (TICK_READS_LINK), it reads the vehicle's UDP datagrams too.
-    # False: the pattern before issue 13 (a reader wake-up per device chunk and per
-    # telemetry batch, a feedback timer of its own), kept as the bench's baseline
-    # (benchmarks.flyer_proc --wakeups old).
-    FEW_WAKEUPS: ClassVar[bool] = True
-    # The deadline in one wake-up (flyer.clock.DeadlineTimer) rather than sleep_until's
+    # When a step runs (issue 22). False, flyer's way: each output when what it shows
+    # arrives, within its rate budget (flyer.control.pacer; docs/architecture.md). True:
+    # a fixed tick at vehicle.rate_hz that reads the paddle and head ports and, flying,
+    # the vehicle's datagrams itself (issue 13's fewest wake-ups): an input waits for the
+    # next tick, half a period on average. Kept as the bench's baseline
+    # (benchmarks.flyer_proc --trigger tick).
+    FIXED_TICK: ClassVar[bool] = False
+    # FIXED_TICK: the deadline in one wake-up (flyer.clock.DeadlineTimer) rather than sleep_until's
     # early wake-up and fine sleep. None: only under SCHED_FIFO (`--realtime` granted). On
     # a loaded machine without it the early wake-up absorbs the scheduler's delay: one
     # wake-up at the deadline measured a 30 Hz jitter p99 of 1.2-10.7 ms against 0.6-2.1
@@ -172,12 +174,28 @@ class Daemon:
         self.head_source: HeadSource | None = None
         self.platform_out: PlatformOutput | None = None
         self.gimbal_out: GimbalOutput | None = None
-        # ports the tick reads itself (FEW_WAKEUPS): the paddles' before its inputs, the
+        # ports the fixed tick reads itself (FIXED_TICK): the paddles' before its inputs, the
         # head's before the gimbal
         self._tick_paddle_port: DevicePort | None = None
         self._tick_head_port: DevicePort | None = None
         self._tick_link: MavlinkEndpoint | None = None  # the vehicle link, when the tick reads it
         self._feedback_last_s = math.nan
+        # When each output goes (flyer.control.pacer): the setpoints within vehicle.rate_hz,
+        # the platform's frames within its device's frame rate, the gimbal's commands
+        # within its own; each at least at vehicle.rate_hz when nothing arrives.
+        rate_hz = cfg.vehicle.rate_hz
+        self.setpoints = Stream(rate_hz, rate_hz)
+        self.frames = Stream(cfg.feedback.platform.max_frame_hz, rate_hz, reserve=0.0)
+        self.aims = Stream(cfg.feedback.gimbal.rate_hz, rate_hz, reserve=0.0)
+        self._wake = Wakeup()  # an arrival wakes the control loop
+        self._step_s = math.nan  # the last step, gimbal aim
+        self._aim_s = math.nan
+        self._hands_used: tuple[float, float] | None = None  # (left, right) deg of the last step
+        self._envelope_acts = False  # the last step's envelope pushed, braked or hovered
+        self._envelope_arrivals = 0  # position packets that ran a step for the envelope
+        self._steer_commands = 0  # setpoints sent while steering, and when
+        self._steer_first_s = math.nan
+        self._steer_last_s = math.nan
         self.last_command: VelocityCommand | None = None
         self.phase = Phase.WAITING
         self.takeoff = TakeoffState()
@@ -241,10 +259,10 @@ class Daemon:
                 tg.create_task(self._telemetry_request_loop(), name="telemetry-request")
                 tg.create_task(self._params_loop(), name="params")
                 self._start_devices(tg)
+                if not self.FIXED_TICK:
+                    self._listen()
                 tg.create_task(self._paddles_loop(), name="paddles")
                 tg.create_task(self._control_loop(), name="control")
-                if not self.FEW_WAKEUPS:  # else the tick sends the platform's frame
-                    tg.create_task(self._feedback_loop(), name="feedback")
                 tg.create_task(self._status_loop(), name="status")
                 if self.view is not None:
                     tg.create_task(self.view.run(), name="view")
@@ -269,9 +287,11 @@ class Daemon:
             await asyncio.wait_for(stop.wait(), duration_s)
         self.stopped_s = time.monotonic()
         if self.phase in (Phase.STEER, Phase.CLIMB, Phase.HOLD):
-            # Stop steering while every task still runs: the tick itself sends the
-            # zero-velocity setpoints (this tick's, never a stale one).
+            # Stop steering while every task still runs: the steps themselves send the
+            # zero-velocity setpoints (each its own, never a stale one), the first now.
             self._stopping = True
+            self.setpoints.arrive(self.stopped_s)
+            self._wake.set()
             await asyncio.sleep(STOP_SETPOINTS / self.cfg.vehicle.rate_hz + 0.01)
         if self.params is not None:  # old parameter values back while the link (and an
             await self.params.restore(PARAMS_RESTORE_S)  # embedded vehicle) still run
@@ -377,7 +397,7 @@ class Daemon:
             tg.create_task(self.rig.run(), name="sim-devices")
         self.paddle_source = make_paddle_source(self.cfg, self._seen_state, self.rig)
         self.head_source = make_head_source(self.cfg, self.rig)
-        if self.FEW_WAKEUPS:  # before the ports open: they then never wake the loop
+        if self.FIXED_TICK:  # before the ports open: they then never wake the loop
             self._tick_paddle_port = _tick_port(self.paddle_source)
             self._tick_head_port = _tick_port(self.head_source)
         if self.head_source is not None:
@@ -402,109 +422,222 @@ class Daemon:
         return s is not None and s.telemetry_age_s(now_s) < self.cfg.vehicle.telemetry_timeout_s
 
     async def _control_loop(self) -> None:
-        """The tick on absolute deadlines: gather the inputs, step the controller (pure),
-        write the command and the gimbal's; nothing else decides anything here."""
-        s = self.session
-        assert s is not None
-        max_age_s = self.cfg.inputs.paddles.max_age_s
-        no_paddles = self.cfg.inputs.paddles.source == "none"
-        px4 = self.cfg.vehicle.autopilot == "px4"
-        period_s = 1.0 / self.cfg.vehicle.rate_hz
-        one_wake = self.ONE_WAKE_DEADLINE
-        if one_wake is None:
-            one_wake = self.FEW_WAKEUPS and realtime_scheduled()
-        timer = DeadlineTimer.open() if one_wake else None
+        """The one place that decides when a step runs: on arrival (flyer.control.pacer),
+        or, with FIXED_TICK, on absolute deadlines. Each step only gathers its inputs, runs
+        the pure controller and writes the bytes."""
         try:
-            await self._tick_forever(timer, period_s, max_age_s, no_paddles, px4)
+            if self.FIXED_TICK:
+                await self._fixed_tick()
+            else:
+                await self._on_arrival()
         finally:
             link, self._tick_link = self._tick_link, None
             if link is not None:  # the loop reads it again (shutdown, the params' restore)
                 link.own_reads(False)
+
+    async def _on_arrival(self) -> None:
+        """Each output when what it shows arrives, within its budget: the setpoint after a
+        paddle sample (or a packet the envelope must judge, a mode change), the platform
+        frame after a packet of the vehicle's motion, the gimbal after a head sample or a
+        new command; each also at its keep-alive deadline when nothing arrives."""
+        steps, aims, frames, wake = self.setpoints, self.aims, self.frames, self._wake
+        gimbal = self.gimbal_out
+        while True:
+            now_s = time.monotonic()
+            step_s = steps.due_s(now_s)
+            if step_s <= now_s:
+                if not steps.pending:  # a keep-alive: how late its deadline ran
+                    self.tick_lateness.add(now_s - steps.deadline_s())
+                self._step(now_s)
+                steps.sent(now_s)
+                if gimbal is not None:  # the camera follows the new command
+                    aims.arrive(now_s)
+                step_s = steps.due_s(now_s)
+            aim_s = math.inf
+            if gimbal is not None and self.phase != Phase.WAITING:
+                aim_s = aims.due_s(now_s)
+                if aim_s <= now_s:
+                    self._aim(now_s)
+                    aims.sent(now_s)
+                    aim_s = aims.due_s(now_s)
+            frame_s = frames.due_s(now_s)
+            if frame_s <= now_s:
+                self._feedback_step(now_s)
+                frames.sent(now_s)
+                frame_s = frames.due_s(now_s)
+            await wake.wait_until(min(step_s, aim_s, frame_s))
+
+    # ------------------------------------------------------------- arrivals
+    def _listen(self) -> None:
+        """Arrivals tell the control loop (not with FIXED_TICK: its deadlines decide)."""
+        assert self.session is not None
+        self.paddles.listener = self._paddles_arrived
+        self.head.listener = self._head_arrived
+        self.session.on_state = self._vehicle_arrived
+
+    def _paddles_arrived(self, sample: PaddleSample, t_s: float) -> None:
+        if self._stopping:  # the stop's zeros go at the keep-alive: no hands in them
+            return
+        changed = hands_changed(sample.left_deg, sample.right_deg, self._hands_used,
+                                self.cfg.inputs.paddles.change_deg)  # fmt: skip
+        self.setpoints.arrive(t_s, changed)
+        self._wake.set()
+
+    def _head_arrived(self, _pose: HeadPose, t_s: float) -> None:
+        self.aims.arrive(t_s)
+        self._wake.set()
+
+    def _vehicle_arrived(self, kind: str, t_s: float) -> None:
+        """A vehicle packet the state took: the platform shows its motion now; the
+        envelope judges its position now (first while it pushes or brakes); a mode or
+        armed change ends or starts the steering now."""
+        if kind == "HEARTBEAT":
+            if self._decide_phase() != self.phase:  # GUIDED left or entered, disarmed...
+                self.setpoints.arrive(t_s)
+                self._wake.set()
+            return
+        self.frames.arrive(t_s)
+        if kind == "GLOBAL_POSITION_INT" and self._envelope_would_act():
+            self.setpoints.arrive(t_s)
+            self._envelope_arrivals += 1
+        self._wake.set()
+
+    def _envelope_would_act(self) -> bool:
+        """Whether the floor or the fence would change the last command at the vehicle's
+        newest position (pure functions of flyer.safety.envelope; cheap beside a step)."""
+        if self.phase not in (Phase.STEER, Phase.CLIMB):
+            return False
+        if self._envelope_acts:  # pushing or braking: each packet counts
+            return True
+        cmd, s = self.last_command, self.session
+        if cmd is None or s is None:
+            return False
+        v, safety = s.state(), self.cfg.safety
+        pushes = fence_push(v.north_m, v.east_m, v.relative_alt_m, v.yaw_rad, safety)
+        env = shape_with_pushes(cmd, pushes, v.north_m, v.east_m, v.relative_alt_m, v.yaw_rad,
+                                safety, floor=self.phase == Phase.STEER)  # fmt: skip
+        return env.cmd != cmd or pushes[0] != Fence.INSIDE
+
+    # ------------------------------------------------------------- the fixed tick
+    async def _fixed_tick(self) -> None:
+        """The bench's baseline (FIXED_TICK): every step at absolute deadlines of
+        `vehicle.rate_hz`; the tick reads the paddle and head ports and, flying, the
+        vehicle's datagrams itself, and sends the gimbal's and the platform's after its
+        setpoint. An input waits for the next deadline: half a period on average."""
+        s = self.session
+        assert s is not None
+        period_s = 1.0 / self.cfg.vehicle.rate_hz
+        one_wake = self.ONE_WAKE_DEADLINE
+        if one_wake is None:
+            one_wake = realtime_scheduled()
+        timer = DeadlineTimer.open() if one_wake else None
+        paddle_port, head_port = self._tick_paddle_port, self._tick_head_port
+        # Not at a low rate: the socket's buffer (~256 small datagrams on loopback, fewer
+        # on a network card) must hold a whole period's telemetry.
+        link_ownable = (s.endpoint.can_own_reads
+                        and self.cfg.vehicle.rate_hz >= TICK_READS_LINK_MIN_HZ)  # fmt: skip
+        deadline = time.monotonic()
+        try:
+            while True:
+                if self._tick_link is not None:  # the vehicle's telemetry since the last tick
+                    self._tick_link.drain()
+                if paddle_port is not None:  # after the link's: the hand's newest, last
+                    paddle_port.drain()
+                now_s = time.monotonic()
+                self._step(now_s)
+                owned = self._tick_link is not None
+                if link_ownable and owned != (self.phase in TICK_READS_LINK):
+                    # flying: the tick reads the vehicle's datagrams itself; otherwise (the
+                    # start, the takeoff's commands, the stop) the loop, answers at once
+                    if self._tick_link is None and s.endpoint.own_reads(True):
+                        self._tick_link = s.endpoint
+                    elif self._tick_link is None:  # no arrival stamps here: the loop reads
+                        link_ownable = False
+                    else:
+                        s.endpoint.own_reads(False)
+                        self._tick_link = None
+                if head_port is not None:
+                    head_port.drain()
+                if self.gimbal_out is not None and self.phase != Phase.WAITING:
+                    self._aim(now_s)
+                self._feedback_step(time.monotonic())
+                deadline += period_s
+                if deadline - time.monotonic() < -STALL_S:
+                    # a stall (the machine paused us): re-anchor rather than burst. Anything
+                    # shorter is caught up, so no tick is lost and the rate does not drift.
+                    self.tick_overruns += 1
+                    deadline = time.monotonic() + period_s
+                if timer is not None:
+                    await timer.wait_until(deadline)
+                else:
+                    await sleep_until(deadline)
+                self.tick_lateness.add(time.monotonic() - deadline)
+        finally:
             if timer is not None:
                 timer.close()
 
-    async def _tick_forever(
-        self, timer: DeadlineTimer | None, period_s: float, max_age_s: float,
-        no_paddles: bool, px4: bool,
-    ) -> None:  # fmt: skip
+    # ------------------------------------------------------------- one step
+    def _step(self, now_s: float) -> None:
+        """One control step at `now_s`: the phase, the pure controller on the newest
+        inputs, the setpoint's bytes, the records."""
         s = self.session
         assert s is not None
+        last_s, self._step_s = self._step_s, now_s
+        dt_s = now_s - last_s if math.isfinite(last_s) else 1.0 / self.cfg.vehicle.rate_hz
+        self._enter(self._decide_phase())
+        phase = self.phase
         controller = self.controller
-        paddle_port, head_port = self._tick_paddle_port, self._tick_head_port
-        deadline = last_s = time.monotonic()
-        # Not at a low rate: the socket's buffer (~256 small datagrams on loopback, fewer
-        # on a network card) must hold a whole period's telemetry.
-        link_ownable = (self.FEW_WAKEUPS and s.endpoint.can_own_reads
-                        and self.cfg.vehicle.rate_hz >= TICK_READS_LINK_MIN_HZ)  # fmt: skip
-        link: MavlinkEndpoint | None = None  # the vehicle link while the tick reads it
-        while True:
-            if link is not None:  # the vehicle's telemetry since the last tick
-                link.drain()
-            if paddle_port is not None:  # after the link's: the hand's newest, last
-                paddle_port.drain()  # what the paddles sent since the last tick
-            now_s = time.monotonic()
-            dt_s, last_s = now_s - last_s, now_s
-            self._enter(self._decide_phase())
-            phase = self.phase
-            if link_ownable and (link is not None) != (phase in TICK_READS_LINK):
-                # flying: the tick reads the vehicle's datagrams itself; otherwise (the
-                # start, the takeoff's commands, the stop) the loop, answers at once
-                if link is None and s.endpoint.own_reads(True):
-                    link = self._tick_link = s.endpoint
-                elif link is None:  # no arrival stamps from this kernel: the loop reads
-                    link_ownable = False
-                else:
-                    s.endpoint.own_reads(False)
-                    link = self._tick_link = None
-            if self.turn_authority and self.params is not None:
-                controller.authority = self.params.authority  # new after each limits read
-            out = controller.step(
-                TickInputs(
-                    now_s=now_s,
-                    dt_s=dt_s,
-                    phase=phase,
-                    vehicle=s.state(),
-                    kill=self.kill,
-                    left_guided=self._left_guided,
-                    # ArduPilot obeys setpoints in GUIDED's sub-modes too (AVOID_ADSB,
-                    # FOLLOW...): outside GUIDED a hold would override them. PX4 needs
-                    # the stream before it accepts OFFBOARD.
-                    holds_allowed=s.in_guided or px4,
-                    # the paddles last (arguments are evaluated in order): the newest
-                    # sample there is when the controller steps
-                    sample=self.paddles.fresh(now_s, max_age_s),
-                    # no paddle source configured: hands level by design, not a loss
-                    paddle_t_s=now_s if no_paddles else self.paddles.t_s,
-                )
+        if self.turn_authority and self.params is not None:
+            controller.authority = self.params.authority  # new after each limits read
+        paddles = self.cfg.inputs.paddles
+        out = controller.step(
+            TickInputs(
+                now_s=now_s,
+                dt_s=dt_s,
+                phase=phase,
+                vehicle=s.state(),
+                kill=self.kill,
+                left_guided=self._left_guided,
+                # ArduPilot obeys setpoints in GUIDED's sub-modes too (AVOID_ADSB,
+                # FOLLOW...): outside GUIDED a hold would override them. PX4 needs
+                # the stream before it accepts OFFBOARD.
+                holds_allowed=s.in_guided or self.cfg.vehicle.autopilot == "px4",
+                sample=self.paddles.fresh(now_s, paddles.max_age_s),
+                # no paddle source configured: hands level by design, not a loss
+                paddle_t_s=now_s if paddles.source == "none" else self.paddles.t_s,
             )
-            self._left_guided = False
-            self._report_failsafes()
-            if out.sample is not None:
-                self._record("input", out.sample)  # input, reference: thinned to 10 Hz
-            self._record("reference", out.reference)
-            if out.command is not None:
-                self._send(out.command, out.sample if out.person else None)
-            if out.climb_done and not self.takeoff.done:
-                self.takeoff.done = True
-                log.info("takeoff complete", alt_m=round(s.relative_alt_m, 1))
-            if head_port is not None:
-                head_port.drain()
-            if self.gimbal_out is not None and phase != Phase.WAITING:
-                # After the setpoint: the camera on the newest command, plus the head.
-                head = self.head.fresh(now_s, self.cfg.inputs.head.max_age_s)
-                self.gimbal_out.tick(self.last_command, head, now_s, dt_s)
-            if self.FEW_WAKEUPS:  # the platform's frame, from this wake-up, after the setpoint
-                self._feedback_step(time.monotonic())
-            self.flight.update(s.state(), flying=phase == Phase.STEER)
-            self.ticks += 1
-            deadline += period_s
-            if deadline - time.monotonic() < -STALL_S:
-                # a stall (the machine paused us): re-anchor rather than burst. Anything
-                # shorter is caught up, so no tick is lost and the rate does not drift.
-                self.tick_overruns += 1
-                deadline = time.monotonic() + period_s
-            await self._wait_deadline(timer, deadline)
-            self.tick_lateness.add(time.monotonic() - deadline)
+        )
+        self._left_guided = False
+        self._report_failsafes()
+        if out.sample is not None:
+            self._hands_used = (out.sample.left_deg, out.sample.right_deg)
+            self._record("input", out.sample)  # input, reference: thinned to 10 Hz
+        env = out.envelope
+        self._envelope_acts = env is not None and (
+            env.floor_push_mps > 0.0 or env.fence_push_mps > 0.0 or env.braked is not None
+            or env.fence != Fence.INSIDE
+        )  # fmt: skip
+        self._record("reference", out.reference)
+        if out.command is not None:
+            self._send(out.command, out.sample if out.person else None)
+            if phase == Phase.STEER:
+                self._steer_commands += 1
+                if math.isnan(self._steer_first_s):
+                    self._steer_first_s = now_s
+                self._steer_last_s = now_s
+        if out.climb_done and not self.takeoff.done:
+            self.takeoff.done = True
+            log.info("takeoff complete", alt_m=round(s.relative_alt_m, 1))
+        self.flight.update(s.state(), flying=phase == Phase.STEER)
+        self.ticks += 1
+
+    def _aim(self, now_s: float) -> None:
+        """The camera on the newest command, plus where the person looks (the gimbal)."""
+        assert self.gimbal_out is not None
+        last_s, self._aim_s = self._aim_s, now_s
+        dt_s = now_s - last_s if math.isfinite(last_s) else 1.0 / self.cfg.vehicle.rate_hz
+        head = self.head.fresh(now_s, self.cfg.inputs.head.max_age_s)
+        self.gimbal_out.tick(self.last_command, head, now_s, dt_s)
 
     def read_link(self, now_s: float) -> None:
         """What the vehicle sent, handled now, while the tick reads the link itself (the
@@ -512,14 +645,6 @@ class Daemon:
         link = self._tick_link
         if link is not None:
             link.drain(now_s)
-
-    async def _wait_deadline(self, timer: DeadlineTimer | None, deadline_s: float) -> None:
-        """Until the next tick's deadline: one wake-up on the timerfd, or sleep_until's
-        early one and its fine sleep."""
-        if timer is not None:
-            await timer.wait_until(deadline_s)
-        else:
-            await sleep_until(deadline_s)
 
     def _report_failsafes(self) -> None:
         """One log line when a failsafe starts and one when it ends, never per tick."""
@@ -588,19 +713,6 @@ class Daemon:
         if self.phase in (Phase.STEER, Phase.CLIMB, Phase.TAKEOFF, Phase.STOPPING):
             return True
         return self.phase == Phase.HOLD and s is not None and s.in_guided
-
-    async def _feedback_loop(self) -> None:
-        """Vehicle motion -> platform tilt and fan, at the tick rate."""
-        s = self.session
-        assert s is not None
-        period_s = 1.0 / self.cfg.vehicle.rate_hz
-        # half a period out of step with the control tick: never wake at the same time
-        deadline = self._feedback_last_s = time.monotonic() + period_s / 2
-        await asyncio.sleep(period_s / 2)
-        while True:
-            self._feedback_step(time.monotonic())
-            deadline += period_s
-            await asyncio.sleep(max(0.0, deadline - time.monotonic()))
 
     def _feedback_step(self, now_s: float) -> None:
         """One platform and fan frame from the vehicle's motion (its own loop or the tick)."""
@@ -752,6 +864,22 @@ class Daemon:
             "telemetry_rejected": s.gate.summary() if s else {},
             **(s.latency if s else LinkLatency()).summary(),  # rtt_ms, loss_pct, ...
             "flight_dir": str(self.recorder.folder) if self.recorder else None,
+            # the setpoints while steering alone (the takeoff sends none: the whole run's
+            # rate is lower by its share)
+            "command_rate_steering_hz": (
+                round((self._steer_commands - 1) / (self._steer_last_s - self._steer_first_s), 3)
+                if self._steer_commands > 1 and self._steer_last_s > self._steer_first_s
+                else None
+            ),
+            # when each output went: on an arrival or at its keep-alive deadline
+            "pacing": {
+                "trigger": "fixed_tick" if self.FIXED_TICK else "arrival",
+                "setpoints": self.setpoints.stats(),
+                "platform_frames": self.frames.stats(),
+                "gimbal_commands": self.aims.stats(),
+                "wakeups_by_arrival": self._wake.wakeups,
+                "envelope_arrivals": self._envelope_arrivals,
+            },
             "ticks": self.ticks,
             "tick_overruns": self.tick_overruns,
             "tick_lateness_ms": self.tick_lateness.summary(1e3),

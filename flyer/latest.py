@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from typing import Generic, TypeVar
 
 T = TypeVar("T")
@@ -11,17 +12,22 @@ T = TypeVar("T")
 class Latest(Generic[T]):
     """Holds the newest value of a source and when it arrived (monotonic seconds)."""
 
-    __slots__ = ("count", "t_s", "value")
+    __slots__ = ("count", "listener", "t_s", "value")
 
     def __init__(self) -> None:
         self.value: T | None = None
         self.t_s = -math.inf
         self.count = 0
+        # told of each new value as it arrives (the daemon runs the step that uses it);
+        # it must not raise: it runs in the source's own callback
+        self.listener: Callable[[T, float], None] | None = None
 
     def put(self, value: T, t_s: float) -> None:
         self.value = value
         self.t_s = t_s
         self.count += 1
+        if self.listener is not None:
+            self.listener(value, t_s)
 
     def age_s(self, now_s: float) -> float:
         return now_s - self.t_s

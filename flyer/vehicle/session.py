@@ -52,6 +52,10 @@ SLOW_TELEMETRY = (
     (mav.MAVLINK_MSG_ID_EKF_STATUS_REPORT, 500_000.0),
     (mav.MAVLINK_MSG_ID_EXTENDED_SYS_STATE, 100_000.0),
 )
+# What the person feels or the envelope judges (`on_state`): the mode and armed state
+# (steering stops on leaving GUIDED), the attitude and velocity (the platform, the fan),
+# the position and altitude (the floor, the fence).
+STATE_KINDS = frozenset({"HEARTBEAT", "ATTITUDE", "LOCAL_POSITION_NED", "GLOBAL_POSITION_INT"})
 # metres per 1e-7 degree of latitude (ArduPilot's LATLON_TO_M, AP_Common/Location.h)
 LATLON_TO_M = 0.011131884502145034
 MAX_TEXTS = 100  # distinct STATUSTEXTs logged; more are only counted
@@ -114,6 +118,9 @@ class VehicleSession:
         )
         # every decoded packet, before any filtering (records, GCS forwarding); must not raise
         self.on_packet: Callable[[MAVLinkMessage, float], None] | None = None
+        # each accepted packet of STATE_KINDS, after the state took it: (kind, arrival);
+        # the daemon runs what the person feels of it at once; must not raise
+        self.on_state: Callable[[str, float], None] | None = None
         # every PARAM_VALUE from the vehicle (flyer.vehicle.params.ParamClient); must not raise
         self.on_param_value: Callable[[MAVLinkMessage, float], None] | None = None
         self.counters = SessionCounters()
@@ -241,7 +248,10 @@ class VehicleSession:
             # loss from every packet of the vehicle's own component that decoded: it numbers
             # all of them in one sequence, so one that a gate rejects still arrived
             self.latency.on_packet(sysid, msg.get_srcComponent(), msg.get_seq(), t_rx_s)
-        self._dispatch(msg, kind, t_rx_s)
+        if not self._dispatch(msg, kind, t_rx_s) and kind in STATE_KINDS:
+            on_state = self.on_state
+            if on_state is not None:
+                on_state(kind, t_rx_s)
 
     def _dispatch(self, msg: MAVLinkMessage, kind: str, t_rx_s: float) -> bool:
         """Take what the vehicle's system says; True if a gate rejected it."""

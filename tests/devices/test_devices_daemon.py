@@ -70,14 +70,14 @@ def spy_ticks(d, vehicle) -> list[TickSeen]:
     return ticks
 
 
-@pytest.mark.parametrize(("few_wakeups", "one_wake"), [(True, None), (True, True), (False, False)],
-                         ids=["tick-reads", "tick-reads-one-wake", "wakeups-as-before"])
+@pytest.mark.parametrize(("fixed_tick", "one_wake"), [(False, None), (True, None), (True, True)],
+                         ids=["on-arrival", "fixed-tick", "fixed-tick-one-wake"])
 async def test_sim_devices_fly_through_every_device_path(fly, make_config, monkeypatch,
-                                                         few_wakeups, one_wake):
-    # the tick reading the ports and sending the platform's frame itself (flyer's way), with
-    # its deadline in one wake-up (a timerfd, as under SCHED_FIFO) or sleep_until's two, and
-    # the wake-ups as before issue 13 (the bench's baseline): the same flight every way
-    monkeypatch.setattr(Daemon, "FEW_WAKEUPS", few_wakeups)
+                                                         fixed_tick, one_wake):
+    # each step when its input arrives (flyer's way), and the fixed tick reading the ports
+    # and the link itself (the bench's baseline) with its deadline in one wake-up (a
+    # timerfd, as under SCHED_FIFO) or sleep_until's two: the same flight every way
+    monkeypatch.setattr(Daemon, "FIXED_TICK", fixed_tick)
     monkeypatch.setattr(Daemon, "ONE_WAKE_DEADLINE", one_wake)
     cfg = make_config(**SIM_DEVICES)  # configs/sim-devices.yaml on the test's vehicle
     flight = await fly(cfg)
@@ -89,19 +89,19 @@ async def test_sim_devices_fly_through_every_device_path(fly, make_config, monke
     await flight.until(lambda: d.phase == Phase.STEER, 20, "steering")
     t_steer = time.monotonic()
     await flight.until(lambda: time.monotonic() - t_steer > 3.0, 10, "3 s of steering")
-    # steering, the tick reads the vehicle's datagrams too (the loop never wakes for
+    # steering, the fixed tick reads the vehicle's datagrams too (the loop never wakes for
     # them) and the state it steers on is still the vehicle's newest
     link = d.session.endpoint
     transport = link._transport
-    assert (d._tick_link is link and transport._owned) == few_wakeups
+    assert (d._tick_link is link and transport._owned) == fixed_tick
     summary = await flight.finish()
     steering = [t for t in ticks if t.phase == Phase.STEER]
     assert len(steering) > 60
     for prev, tick in itertools.pairwise(steering):
-        if few_wakeups:  # the tick read the link (since the tick before): up to its step
+        if fixed_tick:  # the tick read the link (since the tick before): up to its step
             assert tick.link_owned and prev.link_owned
             assert tick.handled_seq == tick.sent_seq, (prev, tick)
-        else:  # the loop reads it between ticks: up to the tick before, at least
+        else:  # the loop reads it as it comes: up to what was sent before the last step
             assert not tick.link_owned
             assert (tick.handled_seq - prev.sent_seq) % 256 < 128, (prev, tick)
     # given back to the loop at the stop, before the link closed (the stop's answers)
@@ -119,7 +119,7 @@ async def test_sim_devices_fly_through_every_device_path(fly, make_config, monke
     assert 0.9 * rig["ahrs"]["lines_out"] - 5 <= dev["head"]["frames_in"] > 0, rig
     assert dev["head"]["rejected"] == {}
     assert dev["platform"]["frames_out"] >= len(feedback_calls) > 0
-    if few_wakeups:  # the ports never woke the loop: the tick read them
+    if fixed_tick:  # the ports never woke the loop: the tick read them
         assert d._tick_paddle_port is d.paddle_source.port and d.paddle_source.port.drained_by_owner
         assert d._tick_head_port is d.head_source.port and d.head_source.port.drained_by_owner
     assert summary["distance_flown_m"] > 40 and summary["min_altitude_m"] >= 18.0

@@ -1,0 +1,118 @@
+"""Each output when what it shows arrives (issue 22): the setpoint after the paddle
+sample that changes it, the gimbal after the head's sample, the platform after the
+vehicle's packet; within their budgets. Judged on what triggered each step, not on how
+long it took: a busy machine stretches the time, not the order."""
+
+import itertools
+from dataclasses import dataclass
+from pathlib import Path
+
+import yaml
+
+from flyer.control.pacer import hands_changed
+from flyer.daemon import Daemon, Phase
+
+ROOT = Path(__file__).resolve().parents[2]
+SIM_DEVICES = yaml.safe_load((ROOT / "configs" / "sim-devices.yaml").read_text())
+
+
+@dataclass(frozen=True, slots=True)
+class Run:
+    t_s: float
+    phase: Phase
+    on_arrival: bool  # the stream had an arrival pending: not its keep-alive
+    changed: bool  # ... a change (of the hands)
+    sample_t_s: float  # the newest paddle sample's arrival when it ran
+
+
+def spy(d: Daemon, name: str, stream_name: str) -> list[Run]:
+    runs: list[Run] = []
+    real = getattr(d, name)
+
+    def wrapped(now_s: float) -> None:
+        stream = getattr(d, stream_name)
+        runs.append(Run(now_s, d.phase, stream.pending, stream.changed, d.paddles.t_s))
+        real(now_s)
+
+    setattr(d, name, wrapped)
+    return runs
+
+
+async def test_each_output_goes_when_its_input_arrives(fly, make_config):
+    cfg = make_config(**SIM_DEVICES)  # fake Birdly at 50 Hz, head IMU, platform, gimbal
+    assert not Daemon.FIXED_TICK
+    flight = await fly(cfg)
+    d = flight.daemon
+    steps, aims, frames = (spy(d, "_step", "setpoints"), spy(d, "_aim", "aims"),
+                           spy(d, "_feedback_step", "frames"))  # fmt: skip
+    used: list[tuple[float, float]] = []  # (sample arrival, setpoint sent) per person's setpoint
+    send = d._send
+
+    def sent(cmd, sample=None):
+        send(cmd, sample)
+        if sample is not None:
+            used.append((sample.t_s, cmd.t_s))
+
+    d._send = sent
+    changes: set[float] = set()  # arrivals of samples that changed the hands
+    await flight.until(lambda: d.paddles.listener is not None, 5, "listening")
+    arrived = d.paddles.listener
+
+    def paddles(sample, t_s):
+        if hands_changed(sample.left_deg, sample.right_deg, d._hands_used,
+                         cfg.inputs.paddles.change_deg):  # fmt: skip
+            changes.add(t_s)
+        arrived(sample, t_s)
+
+    d.paddles.listener = paddles
+    await flight.until(lambda: d.phase == Phase.STEER, 20, "steering")
+    await flight.until(lambda: sum(r.phase == Phase.STEER for r in steps) > 150, 30, "5 s")
+    summary = await flight.finish()
+    steer = [r for r in steps if r.phase == Phase.STEER]
+
+    # Every change of the hands a setpoint used was used first by a step its own arrival
+    # ran (no keep-alive, no tick before it): its setpoint left at its arrival's turn.
+    # (A repeat of the hands goes out only with a token to spare; else the next sample.)
+    first_use: dict[float, float] = {}
+    for sample_t_s, sent_s in used:
+        first_use.setdefault(sample_t_s, sent_s)
+    by_time = {r.t_s: r for r in steer}
+    firsts = [by_time[s] for t, s in first_use.items() if s in by_time and t in changes]
+    assert len(firsts) > 50
+    assert all(r.on_arrival and r.changed for r in firsts), [
+        r for r in firsts if not r.on_arrival][:3]  # fmt: skip
+    assert all(r.sample_t_s <= r.t_s for r in firsts)
+    # the stream stays within the budget: at most rate_hz + 1 a second over the window
+    span_s = steer[-1].t_s - steer[0].t_s
+    assert len(steer) <= cfg.vehicle.rate_hz * span_s + 3 + 1
+    # and never below what the autopilots need (GUID_TIMEOUT 3 s, PX4's 2 Hz)
+    gaps = [b.t_s - a.t_s for a, b in itertools.pairwise(steer)]
+    assert max(gaps) < 0.5
+
+    # The platform's frames follow the vehicle's packets, the gimbal the head's samples
+    # (or the new command): nearly all on an arrival, the keep-alive only in gaps.
+    steer_frames = [r for r in frames if r.phase == Phase.STEER]
+    assert sum(r.on_arrival for r in steer_frames) > 0.9 * len(steer_frames) > 100
+    steer_aims = [r for r in aims if r.phase == Phase.STEER]
+    assert sum(r.on_arrival for r in steer_aims) > 0.9 * len(steer_aims) > 100
+    pacing = summary["pacing"]
+    assert pacing["trigger"] == "arrival"
+    assert pacing["setpoints"]["on_arrival"] > pacing["setpoints"]["on_deadline"]
+    # the platform within its device's frame rate, the gimbal within its own
+    f_span_s = steer_frames[-1].t_s - steer_frames[0].t_s
+    assert len(steer_frames) <= cfg.feedback.platform.max_frame_hz * f_span_s + 3 + 1
+    a_span_s = steer_aims[-1].t_s - steer_aims[0].t_s
+    assert len(steer_aims) <= cfg.feedback.gimbal.rate_hz * a_span_s + 3 + 1
+
+
+async def test_the_floor_judges_each_position_packet_as_it_arrives(fly, make_config):
+    # the pilot dives at the floor (configs/sim-dive.yaml): below it, each position packet
+    # runs a step at once (the repulsion goes out then, not at the next period)
+    cfg = make_config(**yaml.safe_load((ROOT / "configs" / "sim-dive.yaml").read_text()))
+    flight = await fly(cfg)
+    d = flight.daemon
+    await flight.until(lambda: d.phase == Phase.STEER, 20, "steering")
+    await flight.until(lambda: d._envelope_arrivals > 20, 40, "the dive reaching the floor")
+    summary = await flight.finish()
+    assert summary["pacing"]["envelope_arrivals"] > 20
+    assert summary["min_altitude_m"] > cfg.safety.floor_m - cfg.safety.floor_margin_m - 1.0
