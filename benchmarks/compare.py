@@ -1,13 +1,13 @@
 """The same 30 Hz rig under each setup, interleaved in rounds, ratios within each round.
 
 Setups (benchmarks.flyer_proc switches):
-- baseline: the code as it was before issue 13: asyncio's standard loop, the link as
-  it was (pymavlink's pack and parse, asyncio's datagram transport) and the wake-ups
-  as they were (`--wakeups old`: a reader wake-up per device chunk, the feedback's own
-  timer, `sleep_until`'s two a tick);
-- uvloop_only: uvloop, the rest as it was;
+- baseline: asyncio's standard loop, the link as before issue 13 (pymavlink's pack and
+  parse, asyncio's datagram transport) and the fixed 30 Hz tick (`--trigger tick`:
+  the tick drains the paddle and head ports and the link each period, as before issue
+  22; issue 13's `--wakeups old` is gone with the daemon's code for it);
+- uvloop_only: uvloop, the rest as the baseline;
 - fastpath_only: asyncio's loop, the rest new (flyer.link.fastpack, frames, batches,
-  fewer wake-ups);
+  a step on each input's arrival);
 - new: uvloop and the new path (what `flyer run` does by default);
 - new_realtime: the same with SCHED_FIFO (`flyer run --realtime`).
 Each round runs every setup once, in a rotated order, so a change of load on a shared
@@ -24,8 +24,8 @@ from benchmarks.stats import runs
 from benchmarks.tick import tick_run
 
 SETUPS: dict[str, tuple[str, ...]] = {
-    "baseline": ("--loop", "asyncio", "--codec", "pymavlink", "--wakeups", "old"),
-    "uvloop_only": ("--loop", "uvloop", "--codec", "pymavlink", "--wakeups", "old"),
+    "baseline": ("--loop", "asyncio", "--codec", "pymavlink", "--trigger", "tick"),
+    "uvloop_only": ("--loop", "uvloop", "--codec", "pymavlink", "--trigger", "tick"),
     "fastpath_only": ("--loop", "asyncio", "--codec", "fast"),
     "new": ("--loop", "uvloop", "--codec", "fast"),
     "new_realtime": ("--loop", "uvloop", "--codec", "fast", "--realtime"),

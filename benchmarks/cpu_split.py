@@ -2,12 +2,13 @@
 
 `benchmarks.flyer_proc --cpu-split` charges the main thread's CPU clock to what it runs:
 the telemetry (the vehicle's datagrams and all they feed: the session's gates, the loss
-and latency monitor, the tlog's appends), the device reads (paddles, head), the
-platform's frame (its own timer on the baseline, in the tick on the new path), each
-wherever it runs (its own wake-up on the baseline, inside the tick on the new path), the
-rest of the tick (the pure tick, setpoint, gimbal, records' appends) and the rest (the loop
-itself, the deadline's wake-ups, the 1-4 Hz timers); the records' writer thread is its
-own clock. The setups alternate, `rounds` times each; figures are % of a core, medians.
+and latency monitor, the tlog's appends), the device reads (paddles, head; with a step
+on each arrival, the step they run too), the platform's frame, each wherever it runs,
+the rest of the tick (the pure tick, setpoint, gimbal, records' appends: where the
+daemon has `_wait_deadline` to mark a tick's end) and the rest (the loop itself, the
+deadline's wake-ups, the 1-4 Hz timers); the records' writer thread is its own clock.
+The baseline is the fixed tick (`--trigger tick`, benchmarks.compare.SETUPS).
+The setups alternate, `rounds` times each; figures are % of a core, medians.
 The split's own clock reads cost about 0.1 % of a core.
 
 What it answers (issue 13): how much of the new path's CPU is work per message and per

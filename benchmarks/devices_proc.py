@@ -3,23 +3,64 @@
 Prints one JSON line with the ptys' paths, runs until stdin closes, then prints the
 fakes' counters. The pilot sees no vehicle here, so it holds its hands level: the bytes,
 the decoding and the tick's work are the same as on a flight.
+
+    python -m benchmarks.devices_proc CONFIG [--hands switch] [--head switch] [--switch-s S]
+
+`--hands switch` (issue 22): the fake Birdly's hands jump between two positions every
+`--switch-s` (0.5 s) instead of holding level, both a right turn (roll 10 and 25 deg)
+so the vehicle circles inside the fence; `--head switch`: the head IMU's `#YPR` lines
+jump between two poses (yaw 15 deg left and right, pitch -5 and +5 deg) every S, a
+quarter of S after the hands, so the gimbal's two causes (the velocity command and the
+head) do not change together. Each change is stamped at the write of its first frame
+or line (`hand_switches`, `head_switches`: [monotonic s, position 0/1]); each paddle
+frame written is stamped with its sequence number (`paddle_writes`).
 """
 
 from __future__ import annotations
 
+import argparse
 import asyncio
 import json
+import math
 import sys
 import time
+from typing import Any
 
 from flyer.config import config_from_data
-from flyer.devices.simulated import SimulatedRig
+from flyer.devices.protocols import encode_ypr_line
+from flyer.devices.simulated import HEAD_ZERO_YAW_DEG, SimulatedRig
+
+# the two hand positions (left, right deg: roll right 10 and 25 deg, pitch level) and
+# head poses (yaw, pitch, roll deg)
+HAND_POSITIONS = ((10.0, -10.0), (25.0, -25.0))
+HEAD_POSES = ((-15.0, -5.0, 0.0), (15.0, 5.0, 0.0))
 
 
-def _stamp_paddle_writes(rig: SimulatedRig) -> list[tuple[int, float]]:
+class Switching:
+    """Position 0 or 1, changing every `period_s` from `t0_s + offset_s`; each change
+    stamped (monotonic s, the new position) where its first frame is written."""
+
+    def __init__(self, period_s: float, offset_s: float = 0.0) -> None:
+        self.period_s = period_s
+        self.t0_s = time.monotonic() + offset_s
+        self.current = -1
+        self.switches: list[tuple[float, int]] = []
+
+    def position(self, now_s: float) -> int:
+        return math.floor((now_s - self.t0_s) / self.period_s) % 2
+
+    def written(self, position: int, t_s: float) -> None:
+        if position != self.current:
+            if self.current >= 0:  # the first write is a start, not a change
+                self.switches.append((t_s, position))
+            self.current = position
+
+
+def _stamp_paddle_writes(rig: SimulatedRig, hands: Switching | None) -> list[tuple[int, float]]:
     """(sequence number, monotonic s) of each paddle frame written to the pty: with the
     frame a setpoint used (benchmarks.flyer_proc), a paddle sample's latency to the
-    setpoint across the two processes (one CLOCK_MONOTONIC on Linux)."""
+    setpoint across the two processes (one CLOCK_MONOTONIC on Linux). With `hands`, the
+    frame's position too: a change is stamped at its first frame's write."""
     writes: list[tuple[int, float]] = []
     fake = getattr(rig, "paddles", None)
     if fake is None:
@@ -31,22 +72,52 @@ def _stamp_paddle_writes(rig: SimulatedRig) -> list[tuple[int, float]]:
         ok = bool(pty_write(data))
         if ok and len(data) >= 4 and data[0] == 0xA5 and data[1] == 0x5A:  # frame v1
             writes.append((data[3], t_s))
+            if hands is not None:
+                hands.written(hands.position(t_s), t_s)
         return ok
 
     fake.pty.write = write
     return writes
 
 
-async def _main(path: str) -> None:
+def _switch_head(rig: SimulatedRig, head: Switching) -> None:
+    """The fake IMU's lines: one of two poses, changing every period (its own writer)."""
+    fake = rig.ahrs
+    if fake is None:
+        return
+
+    def step(now_s: float) -> None:
+        position = head.position(now_s)
+        yaw, pitch, roll = HEAD_POSES[position]
+        line = encode_ypr_line(yaw + HEAD_ZERO_YAW_DEG, pitch, roll)
+        t_s = time.monotonic()  # before the write, as the paddles'
+        if fake.pty.write(line):
+            fake.lines_out += 1
+            head.written(position, t_s)
+
+    fake._step = step  # type: ignore[method-assign]
+
+
+async def _main(args: argparse.Namespace) -> None:
     import yaml
 
-    with open(path) as f:
+    with open(args.config) as f:
         data = yaml.safe_load(f)
     data["inputs"]["paddles"]["serial"]["device"] = "sim"
     data["inputs"]["head"]["serial"]["device"] = "sim"
     data["feedback"]["platform"]["serial"]["device"] = "sim"
-    rig = SimulatedRig(config_from_data(data), lambda _t: None)
-    writes = _stamp_paddle_writes(rig)
+    hands = Switching(args.switch_s) if args.hands == "switch" else None
+    head = Switching(args.switch_s, args.switch_s / 4) if args.head == "switch" else None
+
+    def hand_position(now_s: float) -> tuple[float, float]:
+        assert hands is not None
+        return HAND_POSITIONS[hands.position(now_s)]
+
+    rig = SimulatedRig(config_from_data(data), lambda _t: None,
+                       paddle_hands=hand_position if hands is not None else None)  # fmt: skip
+    writes = _stamp_paddle_writes(rig, hands)
+    if head is not None:
+        _switch_head(rig, head)
     paths = {role: rig.path(role) for role in ("paddles", "head", "platform")}
     print(json.dumps(paths), flush=True)
     loop = asyncio.get_running_loop()
@@ -58,7 +129,12 @@ async def _main(path: str) -> None:
         await task
     except asyncio.CancelledError:
         pass
-    print(json.dumps({**rig.stats(), "paddle_writes": writes}, default=str), flush=True)
+    out: dict[str, Any] = {**rig.stats(), "paddle_writes": writes}
+    if hands is not None:
+        out["hand_switches"] = hands.switches
+    if head is not None:
+        out["head_switches"] = head.switches
+    print(json.dumps(out, default=str), flush=True)
     rig.close()
 
 
@@ -66,4 +142,9 @@ if __name__ == "__main__":
     import structlog
 
     structlog.configure(logger_factory=structlog.PrintLoggerFactory(sys.stderr))
-    asyncio.run(_main(sys.argv[1]))
+    ap = argparse.ArgumentParser()
+    ap.add_argument("config")
+    ap.add_argument("--hands", choices=("level", "switch"), default="level")
+    ap.add_argument("--head", choices=("moving", "switch"), default="moving")
+    ap.add_argument("--switch-s", type=float, default=0.5)
+    asyncio.run(_main(ap.parse_args()))

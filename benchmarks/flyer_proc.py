@@ -14,10 +14,20 @@ CPU is this process's `time.process_time()` (every thread) over each window.
 Switches for the comparison in one run (benchmarks.compare): `--loop asyncio|uvloop`
 (flyer.link.runtime, as `flyer run --loop`), `--codec pymavlink` (the link layer as it
 was: pymavlink's pack and parse, asyncio's datagram transport; `MavlinkEndpoint`
-with FAST_CODEC off in this process), `--wakeups old` (the wake-ups as they were: a
-reader wake-up per device chunk, the feedback's own timer, `sleep_until`'s two a tick;
-`Daemon.FEW_WAKEUPS` off), `--deadline auto|timerfd|two-stage` (the tick's wait:
-`Daemon.ONE_WAKE_DEADLINE`) and `--realtime` (SCHED_FIFO, as `flyer run --realtime`).
+with FAST_CODEC off in this process), `--trigger arrival|tick` (issue 22: a step runs
+when its input arrives, or on the fixed tick of before, which reads the ports and the
+link itself each period: `Daemon.FIXED_TICK`, the baseline), `--deadline
+auto|timerfd|two-stage` (the tick's wait: `Daemon.ONE_WAKE_DEADLINE`) and `--realtime`
+(SCHED_FIFO, as `flyer run --realtime`).
+
+From the input's arrival to the bytes out (issue 22, benchmarks.arrival), on the
+daemon's stable hooks, each one clock read or none and a list append:
+- `_send(cmd, sample)`: the paddle frame (`paddle_source.raw`'s seq) a setpoint used;
+  `_on_bytes_out`: each setpoint's bytes (its time and MAVLink seq) and each gimbal
+  command's (GIMBAL_MANAGER_SET_PITCHYAW, id 287) with the head pose flyer held then;
+- `session.on_packet`: each ATTITUDE and LOCAL_POSITION_NED flyer received (msgid, seq,
+  arrival); `platform_out.send`: each live platform frame written, with the packets
+  received since the frame before (the frame that first reflects them).
 """
 
 from __future__ import annotations
@@ -43,6 +53,8 @@ from flyer.link.mavlink import MavlinkEndpoint
 from flyer.vehicle.session import VehicleSession
 
 SETPOINT_MSGID = 84  # SET_POSITION_TARGET_LOCAL_NED
+GIMBAL_MSGID = 287  # GIMBAL_MANAGER_SET_PITCHYAW
+STATE_MSGIDS = frozenset({30, 32})  # ATTITUDE, LOCAL_POSITION_NED: what the platform shows
 SUMMARY_KEYS = ("commands_sent", "ticks", "tick_overruns", "command_age_ms", "tick_lateness_ms",
                 "link", "devices")  # fmt: skip
 
@@ -52,6 +64,15 @@ def _msgid(data: bytes) -> int:
         return data[7] | data[8] << 8 | data[9] << 16
     if len(data) >= 6 and data[0] == 0xFE:
         return data[5]
+    return -1
+
+
+def _seq(data: bytes) -> int:
+    """A packet's MAVLink sequence number (v2: byte 4, v1: byte 2)."""
+    if len(data) >= 10 and data[0] == 0xFD:
+        return data[4]
+    if len(data) >= 6 and data[0] == 0xFE:
+        return data[2]
     return -1
 
 
@@ -82,6 +103,16 @@ class Probe:
         self.sample_seq = -1
         self.paddle_used: list[tuple[int, float]] = []
         self.tick_cpu0_s = math.nan  # --cpu-split: the tick's thread_time at its start
+        self.tick_split = False  # the tick's end is seen (`Daemon._wait_deadline` there)
+        # issue 22 (benchmarks.arrival): the frame of the setpoint being sent (by _send)
+        self.send_seq = -1
+        # (bytes written s, MAVLink seq, paddle frame seq or -1) of each setpoint
+        self.setpoints: list[tuple[float, int, int]] = []
+        self.gimbal: list[tuple[float, float]] = []  # (bytes written s, head yaw rad held)
+        # ATTITUDE / LOCAL_POSITION_NED received since the last platform frame, and
+        # (frame written s, those packets as (msgid, seq, arrival s)) for each live frame
+        self.state_pending: list[tuple[int, int, float]] = []
+        self.platform: list[tuple[float, list[tuple[int, int, float]]]] = []
 
 
 class CpuSplit:
@@ -105,7 +136,9 @@ class CpuSplit:
 
     def wrap(self, owner: Any, attr: str, name: str, inner: bool = False) -> None:
         """`inner`: counted inside the tick too (a part of it, not beside it)."""
-        real = getattr(owner, attr)
+        real = getattr(owner, attr, None)
+        if real is None:  # gone from this version of the code: nothing to charge
+            return
         split = self
 
         def timed(*args: Any, **kw: Any) -> Any:
@@ -145,7 +178,7 @@ class _Lateness(RollingStats):
             p.deadline_s.append(time.monotonic() - value)
         p.tick_start_s = time.monotonic()  # the next tick's work starts now
         p.read_s = math.nan
-        if SPLIT.on:
+        if SPLIT.on and p.tick_split:
             SPLIT.busy = True
             p.tick_cpu0_s = time.thread_time()
         return super().add(value)
@@ -172,41 +205,93 @@ class _StampedLatest(Latest[Any]):
 class BenchDaemon(Daemon):
     probe: Probe
 
+    def _send(self, cmd: Any, sample: Any = None) -> None:
+        p = self.probe
+        if p.on and sample is not None:  # the raw frame this sample was made of
+            raw = getattr(self.paddle_source, "raw", None)
+            frame = raw.value if raw is not None else None
+            if frame is not None and raw.t_s == sample.t_s:
+                p.send_seq = int(frame.seq)
+        try:
+            super()._send(cmd, sample)
+        finally:
+            p.send_seq = -1
+
     def _on_bytes_out(self, data: bytes, t_s: float) -> None:
         super()._on_bytes_out(data, t_s)
         p = self.probe
-        if p.on and _msgid(data) == SETPOINT_MSGID:
+        if not p.on:
+            return
+        msgid = _msgid(data)
+        if msgid == GIMBAL_MSGID:
+            head = getattr(self, "head", None)
+            pose = head.value if head is not None else None
+            p.gimbal.append((t_s, pose.yaw_rad if pose is not None else math.nan))
+        if msgid == SETPOINT_MSGID:
+            p.setpoints.append((t_s, _seq(data), p.send_seq))
             p.setpoints_t_s.append(t_s)
             if math.isfinite(p.tick_start_s):
                 p.work_s.append(t_s - p.tick_start_s)
             if math.isfinite(p.read_s):
                 p.own_s.append(t_s - p.read_s)
                 p.age_s.append(t_s - p.sample_t_s)
-                if p.sample_seq >= 0:
+                if p.sample_seq >= 0 and p.send_seq < 0:
                     p.paddle_used.append((p.sample_seq, t_s))
                 if math.isfinite(p.send_start_s) and p.send_start_s >= p.read_s:
                     p.decide_s.append(p.send_start_s - p.read_s)
                     p.send_s.append(t_s - p.send_start_s)
                 p.read_s = math.nan
+            if p.send_seq >= 0:
+                p.paddle_used.append((p.send_seq, t_s))
             p.send_start_s = math.nan
+
+
+def _watch_feedback(d: BenchDaemon, p: Probe) -> None:
+    """The vehicle's state packets as flyer received them and the platform frames that
+    followed (called once the session and the platform exist)."""
+    s = d.session
+    if s is not None:
+        real_packet = s.on_packet
+
+        def on_packet(msg: Any, t_rx_s: float) -> None:
+            if p.on and msg.get_msgId() in STATE_MSGIDS:
+                p.state_pending.append((msg.get_msgId(), msg.get_seq(), t_rx_s))
+            if real_packet is not None:
+                real_packet(msg, t_rx_s)
+
+        s.on_packet = on_packet
+    out = d.platform_out
+    if out is not None:
+        real_send = out.send
+
+        def send(frame: Any, live: bool, *args: Any, **kw: Any) -> bool:
+            ok = bool(real_send(frame, live, *args, **kw))
+            if p.on and ok and live:
+                p.platform.append((time.monotonic(), p.state_pending))
+                p.state_pending = []
+            return ok
+
+        out.send = send  # type: ignore[method-assign]
 
 
 def _instrument(d: BenchDaemon) -> Probe:
     p = d.probe = Probe()
     d.tick_lateness = _Lateness(p)
     d.paddles = _StampedLatest(p)
-    real_wait = d._wait_deadline
+    real_wait = getattr(d, "_wait_deadline", None)
+    if real_wait is not None:  # the tick's own work: its wake -> its wait (issue 13's code)
 
-    async def wait_deadline(timer: Any, deadline_s: float) -> None:
-        if p.on and math.isfinite(p.tick_start_s):
-            p.tick_total_s.append(time.monotonic() - p.tick_start_s)
-        if SPLIT.busy and math.isfinite(p.tick_cpu0_s):
-            SPLIT.add("tick", time.thread_time() - p.tick_cpu0_s)
-            SPLIT.busy = False
-            p.tick_cpu0_s = math.nan
-        await real_wait(timer, deadline_s)
+        async def wait_deadline(timer: Any, deadline_s: float) -> None:
+            if p.on and math.isfinite(p.tick_start_s):
+                p.tick_total_s.append(time.monotonic() - p.tick_start_s)
+            if SPLIT.busy and math.isfinite(p.tick_cpu0_s):
+                SPLIT.add("tick", time.thread_time() - p.tick_cpu0_s)
+                SPLIT.busy = False
+                p.tick_cpu0_s = math.nan
+            await real_wait(timer, deadline_s)
 
-    d._wait_deadline = wait_deadline  # type: ignore[method-assign]
+        d._wait_deadline = wait_deadline  # type: ignore[method-assign]
+        p.tick_split = True
     real_send = getattr(VehicleSession, "send_velocity", None)
     if real_send is not None:  # the stage split of own work (absent: no split, no harm)
 
@@ -310,6 +395,7 @@ async def _measure(args: argparse.Namespace) -> dict[str, Any]:
             return {"error": f"never reached {want[0]} (phase {d.phase})", "summary": summary}
         await asyncio.sleep(0.05)
     await asyncio.sleep(0.5)  # past the first steering ticks
+    _watch_feedback(d, p)
     clients = await _start_view_clients(d, args) if args.view_clients > 0 else None
     windows = []
     prof = None
@@ -365,6 +451,9 @@ async def _measure(args: argparse.Namespace) -> dict[str, Any]:
         "cpu_split": cpu_split,
         "setpoints_t_s": p.setpoints_t_s,
         "paddle_used": p.paddle_used,
+        "setpoints": p.setpoints,
+        "gimbal": p.gimbal,
+        "platform": p.platform,
         "phase_at_end": str(d.phase),
         "summary": {k: summary.get(k) for k in SUMMARY_KEYS},
     }
@@ -415,6 +504,17 @@ def _stop_view_clients(proc: Any) -> Any:
     return json.loads(line) if line else None
 
 
+def _declared_fixed_tick() -> bool:
+    """Whether the daemon itself declares the switch (not only the bench's setattr):
+    until it does, `--trigger arrival` and `tick` run the same code."""
+    import inspect
+
+    try:
+        return "FIXED_TICK" in inspect.getsource(Daemon)
+    except (OSError, TypeError):
+        return False
+
+
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("config")
@@ -422,7 +522,8 @@ def main() -> None:
     ap.add_argument("--codec", choices=("fast", "pymavlink"), default="fast")
     ap.add_argument("--realtime", action="store_true")
     ap.add_argument("--out", default=None, help="the JSON to this file (stdout: its name)")
-    ap.add_argument("--wakeups", choices=("new", "old"), default="new")
+    # issue 22: a step on each input's arrival, or the fixed tick of before (the baseline)
+    ap.add_argument("--trigger", choices=("arrival", "tick"), default="arrival")
     # the tick's deadline (Daemon.ONE_WAKE_DEADLINE): auto (one wake-up under SCHED_FIFO,
     # as flyer run), always one (timerfd), always sleep_until's two
     ap.add_argument("--deadline", choices=("auto", "timerfd", "two-stage"), default="auto")
@@ -443,8 +544,8 @@ def main() -> None:
     logs.configure(os.environ.get("BENCH_LOG", "warning"), False)
     if args.codec == "pymavlink":
         MavlinkEndpoint.FAST_CODEC = False  # this process only: every link as it was
-    if args.wakeups == "old":
-        Daemon.FEW_WAKEUPS = False  # this process only: the wake-ups as they were
+    # this process only; the attribute is the daemon's switch (harmless where it has none)
+    Daemon.FIXED_TICK = args.trigger == "tick"  # type: ignore[attr-defined]
     if args.cpu_split:
         _wrap_for_split()
     if args.deadline != "auto":
@@ -453,10 +554,11 @@ def main() -> None:
     # what the tick's wait will be (the daemon decides at its first tick, in this thread)
     one_wake = Daemon.ONE_WAKE_DEADLINE
     if one_wake is None:
-        one_wake = Daemon.FEW_WAKEUPS and realtime_scheduled()
+        one_wake = getattr(Daemon, "FEW_WAKEUPS", True) and realtime_scheduled()
     loop_name = runtime.loop_factory(args.loop)[1]
     out = runtime.run(lambda: _measure(args), args.loop)
-    out["setup"] = {"loop": loop_name, "codec": args.codec, "wakeups": args.wakeups,
+    out["setup"] = {"loop": loop_name, "codec": args.codec, "trigger": args.trigger,
+                    "fixed_tick_in_daemon": _declared_fixed_tick(),
                     "deadline": "timerfd" if one_wake else "two-stage",
                     "realtime": realtime.granted if realtime else False,
                     "realtime_detail": realtime.detail if realtime else "not asked"}  # fmt: skip

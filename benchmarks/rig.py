@@ -5,6 +5,14 @@
 `run_flyer(rate_hz, ...)` starts the three (the vehicle with `flyer sim-vehicle`, the
 fake Birdly / head IMU / platform of configs/sim-devices.yaml in benchmarks.devices_proc,
 the daemon in benchmarks.flyer_proc), waits for the daemon's JSON and stops the others.
+
+With a `Rig` (issue 22, benchmarks.arrival) the vehicle is benchmarks.vehicle_proc (the
+same simulator, stamping what it sends and receives), the fakes take their bench modes
+(hands and head switching between two positions) and the paddles' rate, and with
+`radio` an emulated SiK pair (benchmarks.radio_proc, configs/sim-radio.yaml's radio and
+telemetry rate) sits between flyer and the vehicle:
+
+    [vehicle_proc] <-UDP-> [radio_proc] <-UDP-> [flyer_proc] <-ptys-> [devices_proc]
 """
 
 from __future__ import annotations
@@ -17,6 +25,7 @@ import subprocess
 import sys
 import tempfile
 from collections.abc import Callable
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, TypeVar
 
@@ -54,6 +63,38 @@ def bench_config_data(
     return data
 
 
+@dataclass(frozen=True, slots=True)
+class Rig:
+    """The bench's own rig for the latencies from arrival (issue 22)."""
+
+    paddle_hz: float = 50.0  # the fake Birdly's frame rate (inputs.paddles.rate_hz)
+    hands: str = "switch"  # level | switch (benchmarks.devices_proc)
+    head: str = "switch"  # moving | switch
+    radio: bool = False  # the emulated SiK pair between flyer and the vehicle
+    gimbal: bool = True  # feedback.gimbal.enabled
+    telemetry_hz: float | None = None  # vehicle.telemetry_hz (None: the config's)
+
+    def edit(self, data: dict[str, Any]) -> None:
+        """This rig's keys in a flyer config (both processes' configs take them)."""
+        data["inputs"]["paddles"]["rate_hz"] = self.paddle_hz
+        data["feedback"].setdefault("gimbal", {})["enabled"] = self.gimbal
+        if self.telemetry_hz is not None:
+            data["vehicle"]["telemetry_hz"] = self.telemetry_hz
+            # the config's own check: at least two periods of telemetry before "lost"
+            timeout_s = max(1.0, 2.0 / self.telemetry_hz)
+            data["vehicle"]["telemetry_timeout_s"] = timeout_s
+
+
+RADIO_CONFIG = ROOT / "configs" / "sim-radio.yaml"
+
+
+def _radio_config(tmp: str) -> Path:
+    """configs/sim-radio.yaml as radio_proc reads it: its `sim.radio`."""
+    path = Path(tmp) / "radio.yaml"
+    path.write_text(RADIO_CONFIG.read_text())
+    return path
+
+
 def _python(module: str, *args: str) -> list[str]:
     return [sys.executable, "-m", module, *args]
 
@@ -80,31 +121,60 @@ def _stop(proc: subprocess.Popen[str]) -> None:
 def run_flyer(
     rate_hz: float, windows: int, window_s: float, *, wait_steer: bool = True,
     start_timeout_s: float = 30.0, profile: str | None = None,
-    extra_args: list[str] | None = None,
+    extra_args: list[str] | None = None, rig: Rig | None = None,
 ) -> dict[str, Any]:
     """One instrumented daemon run on the rig; its JSON (benchmarks.flyer_proc).
-    `extra_args`: its switches, e.g. ["--loop", "asyncio", "--codec", "pymavlink"]."""
+    `extra_args`: its switches, e.g. ["--loop", "asyncio", "--codec", "pymavlink"].
+    With `rig`: the vehicle's stamps under "vehicle", the radio's counters under "radio"."""
     procs: list[subprocess.Popen[str]] = []
     with tempfile.TemporaryDirectory(prefix="flyer-bench-") as tmp:
         try:
             port = free_udp_port()
             link_in, link_out = f"udpin:127.0.0.1:{port}", f"udpout:127.0.0.1:{port}"
+            sim_data = bench_config_data(rate_hz, link_in, None, tmp)
+            if rig is not None:
+                rig.edit(sim_data)
             sim_cfg = Path(tmp) / "sim.yaml"
-            sim_cfg.write_text(yaml.safe_dump(bench_config_data(rate_hz, link_in, None, tmp)))
-            vehicle = subprocess.Popen(
-                _python("flyer", "sim-vehicle", "--link", link_in, "--config", str(sim_cfg)),
-                stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
-                text=True, cwd=ROOT,
-            )
+            sim_cfg.write_text(yaml.safe_dump(sim_data))
+            vehicle_out = Path(tmp) / "vehicle.json"
+            if rig is None:
+                vehicle = subprocess.Popen(
+                    _python("flyer", "sim-vehicle", "--link", link_in, "--config", str(sim_cfg)),
+                    stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
+                    stderr=subprocess.DEVNULL, text=True, cwd=ROOT,
+                )  # fmt: skip
+            else:
+                vehicle = subprocess.Popen(
+                    _python("benchmarks.vehicle_proc", link_in, str(sim_cfg), str(vehicle_out)),
+                    stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                    text=True, cwd=ROOT,
+                )  # fmt: skip
             procs.append(vehicle)
+            radio = None
+            if rig is not None:
+                _read_json_line(vehicle, "simulated vehicle")  # it listens
+                if rig.radio:
+                    radio = subprocess.Popen(
+                        _python("benchmarks.radio_proc", str(_radio_config(tmp)), str(port)),
+                        stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                        text=True, cwd=ROOT,
+                    )  # fmt: skip
+                    procs.append(radio)
+                    ground = int(_read_json_line(radio, "radio")["port"])
+                    link_out = f"udpout:127.0.0.1:{ground}"
+            devices_args = [str(sim_cfg)]
+            if rig is not None:
+                devices_args += ["--hands", rig.hands, "--head", rig.head]
             devices = subprocess.Popen(
-                _python("benchmarks.devices_proc", str(sim_cfg)),
+                _python("benchmarks.devices_proc", *devices_args),
                 stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                 text=True, cwd=ROOT,
             )
             procs.append(devices)
             paths = _read_json_line(devices, "fake devices")
             cfg = bench_config_data(rate_hz, link_out, paths, str(Path(tmp) / "flights"))
+            if rig is not None:
+                rig.edit(cfg)
             flyer_cfg = Path(tmp) / "flyer.yaml"
             flyer_cfg.write_text(yaml.safe_dump(cfg))
             args = [str(flyer_cfg), "--windows", str(windows), "--window-s", str(window_s),
@@ -125,15 +195,23 @@ def run_flyer(
             if "out_file" in out:
                 out = json.loads(Path(out["out_file"]).read_text())
             flyer.wait(timeout=10)
-            if devices.stdin is not None:  # EOF: the fakes print their counters and exit
-                devices.stdin.close()
-            with contextlib.suppress(Exception):
-                out["devices"] = _read_json_line(devices, "fake devices")
+            for proc, key, what in ((devices, "devices", "fake devices"),
+                                    (radio, "radio", "radio")):  # fmt: skip
+                if proc is None or proc.stdin is None:
+                    continue
+                proc.stdin.close()  # EOF: it prints its counters and exits
+                with contextlib.suppress(Exception):
+                    out[key] = _read_json_line(proc, what)
+            if rig is not None and vehicle.stdin is not None:
+                vehicle.stdin.close()  # EOF: its stamps to its file
+                with contextlib.suppress(Exception):
+                    _read_json_line(vehicle, "simulated vehicle")
+                    out["vehicle"] = json.loads(vehicle_out.read_text())
             return out
         finally:
             for proc in reversed(procs):
                 _stop(proc)
-                for f in (proc.stdout, proc.stderr):
+                for f in (proc.stdin, proc.stdout, proc.stderr):
                     if f is not None:
                         f.close()
 
