@@ -18,12 +18,14 @@ Three rigs (benchmarks.rig.Rig), each run once per trigger (`--trigger arrival|t
   the vehicle -> the platform frame; flyer's share is the part from flyer's receipt (a
   frame read, a packet's kernel arrival) to flyer's bytes, the rest the radio's.
 `smoke` runs one rig that has all of it (50 Hz hands, the radio, the gimbal) per
-trigger: the figures are there, not what they measure.
+trigger, the hands and head changing every 0.25 s: the figures are there, not what
+they measure.
 """
 
 from __future__ import annotations
 
 import bisect
+import dataclasses
 import itertools
 import math
 from collections.abc import Iterable
@@ -39,8 +41,7 @@ RIGS: dict[str, Rig] = {
     "fast_hands": Rig(paddle_hz=50.0),
     "radio": Rig(paddle_hz=50.0, radio=True, gimbal=False, head="moving", telemetry_hz=10.0),
 }
-SMOKE_RIG = Rig(paddle_hz=50.0, radio=True, telemetry_hz=10.0)
-SWITCH_S = 0.5  # benchmarks.devices_proc's default
+SMOKE_RIG = Rig(paddle_hz=50.0, radio=True, telemetry_hz=10.0, switch_s=0.25)
 HEAD_CHANGE_RAD = math.radians(15.0)  # the two poses are 30 deg of yaw apart
 STREAM_S = 10.0  # setpoints a second are counted over this long (the issue's 10 s)
 
@@ -327,9 +328,7 @@ def measure(rounds: int, windows: int, window_s: float, smoke: bool = False,
     return {
         "figures": figures,
         "details": {
-            "rigs": {name: {"paddle_hz": g.paddle_hz, "hands": g.hands, "head": g.head,
-                            "radio": g.radio, "gimbal": g.gimbal,
-                            "telemetry_hz": g.telemetry_hz} for name, g in rigs.items()},
+            "rigs": {name: dataclasses.asdict(g) for name, g in rigs.items()},
             "smoke_one_rig": smoke,
             # False: the daemon has no FIXED_TICK yet, both triggers ran the same code
             "fixed_tick_in_daemon": in_daemon,

@@ -73,6 +73,7 @@ class Rig:
     radio: bool = False  # the emulated SiK pair between flyer and the vehicle
     gimbal: bool = True  # feedback.gimbal.enabled
     telemetry_hz: float | None = None  # vehicle.telemetry_hz (None: the config's)
+    switch_s: float = 0.5  # how often the hands and the head change position
 
     def edit(self, data: dict[str, Any]) -> None:
         """This rig's keys in a flyer config (both processes' configs take them)."""
@@ -164,7 +165,8 @@ def run_flyer(
                     link_out = f"udpout:127.0.0.1:{ground}"
             devices_args = [str(sim_cfg)]
             if rig is not None:
-                devices_args += ["--hands", rig.hands, "--head", rig.head]
+                devices_args += ["--hands", rig.hands, "--head", rig.head,
+                                 "--switch-s", str(rig.switch_s)]  # fmt: skip
             devices = subprocess.Popen(
                 _python("benchmarks.devices_proc", *devices_args),
                 stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=subprocess.PIPE,

@@ -3,6 +3,7 @@
     python -m benchmarks              # the full run (about 22 minutes on 2 cores)
     python -m benchmarks --quick      # about 6 minutes, fewer and shorter runs
     python -m benchmarks --only view  # the view's cost alone (10 minutes; 5 with --quick)
+    python -m benchmarks --only arrival  # the latencies from arrival alone (issue 22)
     python -m benchmarks --smoke      # seconds: tiny sizes, so the runner cannot rot
 """
 
@@ -18,7 +19,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from benchmarks import codec, compare, cpu_split, roundtrip, tick, view
+from benchmarks import arrival, codec, compare, cpu_split, roundtrip, tick, view
 from benchmarks.machine import machine_info
 
 DEFAULT_OUT = Path(__file__).resolve().parent / "results.json"
@@ -46,19 +47,25 @@ class Sizes:
     view_windows: int = 0
     view_window_s: float = 0.0
     view_browser: bool = False  # real chromium pages too (not in --smoke)
+    # benchmarks.arrival (issue 22): rounds of three rigs x both triggers
+    arrival_rounds: int = 0
+    arrival_windows: int = 0
+    arrival_window_s: float = 0.0
 
 
 SIZES = {
     # 60 s at 30 Hz and at 250 Hz (6 windows of 10 s), ~10 s per headroom rate;
     # the comparison: 5 setups x 3 rounds x 2 windows of 10 s.
+    # the latencies from arrival: 2 rounds x 6 runs of 2 x 6 s (the stream over 10 s)
     "full": Sizes(6, 10.0, (30, 60, 120, 250, 500), 3, 3.5, True, 5, 1000, 150, 5, 20000,
-                  3, 2, 10.0, 2, 15.0, 3, 4, 5.0, True),
+                  3, 2, 10.0, 2, 15.0, 3, 4, 5.0, True, 2, 2, 6.0),
     "quick": Sizes(3, 5.0, (30, 60, 120, 250, 500), 2, 2.5, True, 3, 400, 60, 3, 5000,
-                   2, 2, 5.0, 1, 8.0, 2, 3, 4.0, True),
+                   2, 2, 5.0, 1, 8.0, 2, 3, 4.0, True, 1, 2, 5.5),
     # Smoke waits for steering too: only a steering tick writes a setpoint, and windows
     # that a busy machine let fall into the climb held none (no drift figure).
+    # smoke: one rig that has everything (benchmarks.arrival.SMOKE_RIG) per trigger
     "smoke": Sizes(2, 0.6, (30, 250), 2, 0.6, True, 1, 30, 4, 1, 300, 1, 2, 0.6, 1, 0.6,
-                   1, 2, 0.6, False),
+                   1, 2, 0.6, False, 1, 1, 1.0),
 }
 
 # design §7, beside each figure: (key, limit, "<" or "<=" or ">=" , what)
@@ -71,9 +78,8 @@ TARGETS: list[tuple[str, float, str]] = [
     ("cpu_30hz_pct", 3.0, "<"),
     ("rtt_flyer_30hz_median_us", 100.0, "<="),
     ("headroom_max_rate_hz", 250.0, ">="),
-    # issue 13: ratios within this run
-    ("ratio_cpu_30hz_new_over_baseline", 0.5, "<="),
-    ("ratio_own_work_p99_new_over_baseline", 0.5, "<="),
+    # issue 13: ratios within this run (its CPU and own-work 0.5 x the baseline are
+    # retired by issue 22: what they shared is work per message that every setup pays)
     ("ratio_flyer_over_floor_30hz_median", 1.5, "<="),
     ("ratio_mavproxy_over_flyer_b2b_median", 10.0, ">="),
     ("ratio_mavproxy_over_flyer_30hz_median", 10.0, ">="),
@@ -82,6 +88,19 @@ TARGETS: list[tuple[str, float, str]] = [
     ("ratio_view_pages3_over_none_p99", view.RATIO_LIMIT, "<="),
     ("ratio_view_pages3_niced_over_none_p99", view.RATIO_LIMIT, "<="),
     ("ratio_view_pages3_rt_over_none_rt_p99", view.RATIO_LIMIT, "<="),
+    # issue 22: from an input's arrival to the bytes out, against the fixed tick
+    ("paddle_to_setpoint_30hz_arrival_p50_ms", 1.0, "<="),
+    ("paddle_to_setpoint_30hz_arrival_p99_ms", 3.0, "<="),
+    ("ratio_paddle_to_setpoint_30hz_p50_arrival_over_tick", 0.1, "<="),
+    ("hand_change_to_setpoint_50hz_arrival_p50_ms", 1.0, "<="),
+    ("ratio_hand_change_to_setpoint_50hz_p99_arrival_over_tick", 0.5, "<="),
+    ("telemetry_to_platform_arrival_p50_ms", 1.0, "<="),
+    ("telemetry_to_platform_arrival_p99_ms", 3.0, "<="),
+    ("head_to_gimbal_arrival_p50_ms", 1.0, "<="),
+    ("head_to_gimbal_arrival_p99_ms", 3.0, "<="),
+    ("setpoints_per_s_50hz_arrival", 31.0, "<="),  # rate_hz + 1, over 10 s
+    ("setpoints_per_s_30hz_arrival", 31.0, "<="),
+    ("ratio_cpu_30hz_arrival_over_tick", 2.0, "<="),
 ]
 
 
@@ -99,7 +118,22 @@ def collect_view(sizes: Sizes, log: Any) -> dict[str, Any]:
             "mavproxy": {"available": False, "version": None, "reason": "--only view"}}
 
 
-def collect(sizes: Sizes, use_mavproxy: bool, log: Any) -> dict[str, Any]:
+def _arrival(sizes: Sizes, log: Any, smoke: bool) -> dict[str, Any]:
+    log(f"latency from arrival against the fixed tick: {sizes.arrival_rounds} rounds x "
+        f"{len(arrival.RIGS)} rigs x 2 triggers x {sizes.arrival_windows} x "
+        f"{sizes.arrival_window_s:g} s")  # fmt: skip
+    return arrival.measure(sizes.arrival_rounds, sizes.arrival_windows, sizes.arrival_window_s,
+                           smoke, log)  # fmt: skip
+
+
+def collect_arrival(sizes: Sizes, log: Any, smoke: bool) -> dict[str, Any]:
+    """`--only arrival`: the latencies from arrival alone (issue 22)."""
+    arr = _arrival(sizes, log, smoke)
+    return {"figures": arr["figures"], "details": {"arrival": arr["details"]},
+            "mavproxy": {"available": False, "version": None, "reason": "--only arrival"}}
+
+
+def collect(sizes: Sizes, use_mavproxy: bool, log: Any, smoke: bool = False) -> dict[str, Any]:
     figures: dict[str, Any] = {}
     details: dict[str, Any] = {}
     known: dict[float, dict[str, Any]] = {}
@@ -139,6 +173,10 @@ def collect(sizes: Sizes, use_mavproxy: bool, log: Any) -> dict[str, Any]:
                           sizes.wait_steer, sizes.view_browser, log)
         figures.update(vw["figures"])
         details["view"] = vw["details"]
+    if sizes.arrival_rounds:
+        arr = _arrival(sizes, log, smoke)
+        figures.update(arr["figures"])
+        details["arrival"] = arr["details"]
     log("round trip: floor, flyer, MAVProxy ...")
     rt = roundtrip.measure(sizes.rt_rounds, sizes.rt_b2b, sizes.rt_paced,
                            use_mavproxy=use_mavproxy)  # fmt: skip
@@ -206,8 +244,9 @@ def main(argv: list[str] | None = None) -> int:
     mode.add_argument("--smoke", action="store_true", help="tiny sizes, seconds (the tests)")
     ap.add_argument("--out", type=Path, default=DEFAULT_OUT, help=f"JSON file ({DEFAULT_OUT})")
     ap.add_argument("--no-mavproxy", action="store_true", help="skip the MAVProxy path")
-    ap.add_argument("--only", choices=("view",), default=None,
-                    help="view: only the view's cost to the tick (three pages against none)")
+    ap.add_argument("--only", choices=("view", "arrival"), default=None,
+                    help="view: only the view's cost to the tick (three pages against none); "
+                         "arrival: only the latencies from arrival (issue 22)")
     args = ap.parse_args(argv)
     name = "smoke" if args.smoke else "quick" if args.quick else "full"
 
@@ -222,8 +261,10 @@ def main(argv: list[str] | None = None) -> int:
     }
     if args.only == "view":
         result.update(collect_view(SIZES[name], log))
+    elif args.only == "arrival":
+        result.update(collect_arrival(SIZES[name], log, args.smoke))
     else:
-        result.update(collect(SIZES[name], not args.no_mavproxy, log))
+        result.update(collect(SIZES[name], not args.no_mavproxy, log, args.smoke))
     result["targets"] = verdicts(result["figures"])
     result["duration_s"] = round(time.monotonic() - t0, 1)
     args.out.parent.mkdir(parents=True, exist_ok=True)

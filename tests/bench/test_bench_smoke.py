@@ -43,6 +43,23 @@ FIGURES = [
     "ratio_codec_encode_flyer_over_pymavlink", "ratio_codec_decode_flyer_over_pymavlink",
     "codec_encode_flyer_baseline_msgs_per_s", "codec_decode_flyer_read_msgs_per_s",
     "codec_decode_flyer_baseline_msgs_per_s", "ratio_codec_decode_flyer_read_over_pymavlink",
+    # issue 22: from an input's arrival to the bytes out, the step on arrival and the
+    # fixed tick (benchmarks.arrival)
+    *(f"{m}_{t}_{s}" for m in ("paddle_to_setpoint_30hz", "hand_change_to_setpoint_50hz",
+                               "telemetry_to_platform", "head_to_gimbal",
+                               "setpoint_interval_50hz", "radio_hand_to_vehicle",
+                               "radio_hand_to_vehicle_flyer", "radio_telemetry_to_platform",
+                               "radio_telemetry_to_platform_flyer")
+      for t in ("arrival", "tick") for s in ("p50_ms", "p99_ms")),
+    *(f"{m}_{t}" for m in ("setpoints_per_s_50hz", "setpoints_per_s_30hz",
+                           "setpoints_max_in_1s_50hz")
+      for t in ("arrival", "tick")),
+    "cpu_30hz_arrival_pct", "cpu_30hz_tick_pct",
+    *(f"ratio_{m}_arrival_over_tick" for m in (
+        "paddle_to_setpoint_30hz_p50", "hand_change_to_setpoint_50hz_p99",
+        "telemetry_to_platform_p99", "head_to_gimbal_p99", "radio_hand_to_vehicle_flyer_p50",
+        "radio_telemetry_to_platform_flyer_p50", "cpu_30hz")),
+    "fixed_tick_in_daemon",
 ]
 
 
@@ -82,23 +99,45 @@ def test_bench_smoke_writes_every_figure(tmp_path):
     assert figures["codec_decode_flyer_msgs_per_s"]["median"] > 0
     assert result["details"]["roundtrip"]["lost"]["flyer"] == 0
     assert result["details"]["roundtrip"]["lost"]["flyer_baseline"] == 0
-    # the split charged the main thread's CPU to its stages: the tick and telemetry ran
+    # the split charged the main thread's CPU to its stages: the steps (in the tick, or
+    # run by the device reads on arrival) and telemetry ran
     for setup in ("baseline", "new"):
-        assert figures[f"cpu_split_{setup}_tick_pct"]["median"] > 0, setup
+        steps = (figures[f"cpu_split_{setup}_tick_pct"]["median"]
+                 + figures[f"cpu_split_{setup}_device_reads_pct"]["median"])
+        assert steps > 0, setup
         assert figures[f"cpu_split_{setup}_telemetry_pct"]["median"] > 0, setup
     assert all("(again)" not in f for f in result["details"]["cpu_split"]["failures"])
     # each setup of the comparison really ran as asked (its process says how it ran)
     ran = result["details"]["compare"]["setups_ran"]
     setups = {name: fig["setup"] for name, fig in ran.items()}
     assert setups["baseline"]["loop"] == "asyncio" and setups["baseline"]["codec"] == "pymavlink"
-    assert setups["baseline"]["wakeups"] == "old" and setups["baseline"]["deadline"] == "two-stage"
-    assert setups["new"]["wakeups"] == "new"
+    assert setups["baseline"]["trigger"] == "tick" and setups["baseline"]["deadline"] == "two-stage"
+    assert setups["new"]["trigger"] == "arrival"
     assert setups["new"]["loop"] == "uvloop" and setups["new"]["codec"] == "fast"
     assert setups["uvloop_only"]["loop"] == "uvloop"
     assert setups["fastpath_only"]["codec"] == "fast"
     assert setups["new_realtime"]["realtime_detail"] != "not asked"
+    # issue 13's 0.5 x ratio targets are retired (issue 22); the figures stay
     for key in ("ratio_cpu_30hz_new_over_baseline", "ratio_own_work_p99_new_over_baseline"):
-        assert key in result["targets"] and key in proc.stdout
+        assert key not in result["targets"] and key in proc.stdout
+    # issue 22's targets, and the latencies measured where they happen: every rig ran
+    # both triggers, each latency counted samples (a change of the hands and the head
+    # found its first output), the vehicle and the radio said what they carried
+    for key in ("paddle_to_setpoint_30hz_arrival_p50_ms", "ratio_cpu_30hz_arrival_over_tick",
+                "telemetry_to_platform_arrival_p99_ms", "head_to_gimbal_arrival_p99_ms",
+                "setpoints_per_s_50hz_arrival", "hand_change_to_setpoint_50hz_arrival_p50_ms"):
+        assert key in result["targets"] and key in proc.stdout, key
+    arrival = result["details"]["arrival"]
+    assert not [f for f in arrival["failures"] if "(again)" in f]
+    (runs,) = arrival["per_round"]
+    for trigger in ("arrival", "tick"):
+        run = runs[f"radio/{trigger}"]
+        assert run["setup"]["trigger"] == trigger
+        for key in ("paddle_to_setpoint", "hand_change_to_setpoint", "head_to_gimbal",
+                    "telemetry_to_platform", "hand_to_vehicle"):
+            assert run[key]["n"] > 0, (trigger, key)
+        assert run["radio"]["ground_to_air"]["delivered"] > 0
+        assert run["radio"]["air_to_ground"]["delivered"] > 0
     for key in ("tick_30hz_jitter_p99_ms", "compute_own_work_p99_ms", "cpu_30hz_pct"):
         assert key in result["targets"] and result["targets"][key]["target"]
         assert key in proc.stdout  # the table on the terminal
