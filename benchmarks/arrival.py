@@ -44,6 +44,10 @@ RIGS: dict[str, Rig] = {
 SMOKE_RIG = Rig(paddle_hz=50.0, radio=True, telemetry_hz=10.0, switch_s=0.25)
 HEAD_CHANGE_RAD = math.radians(15.0)  # the two poses are 30 deg of yaw apart
 STREAM_S = 10.0  # setpoints a second are counted over this long (the issue's 10 s)
+# A stamp of the receiving side may read a little before the sender's: flyer stamps its
+# bytes after the write, a kernel's arrival stamp is taken to monotonic by an offset.
+# A sequence number comes back after 256 packets (>= 1.9 s here): 1 ms cannot mismatch.
+SLACK_S = 1e-3
 
 
 def _by_key(stamps: Iterable[Any], key_len: int) -> dict[tuple[int, ...], list[float]]:
@@ -61,8 +65,19 @@ def _latest_before(times: list[float] | None, t_s: float) -> float:
     write of that number before it was used is the one), NaN if none."""
     if not times:
         return math.nan
-    i = bisect.bisect_right(times, t_s) - 1
+    i = bisect.bisect_right(times, t_s + SLACK_S) - 1
     return times[i] if i >= 0 else math.nan
+
+
+def first_uses(frames: list[tuple[float, int, float]]) -> list[float]:
+    """A paddle frame written -> the first setpoint that used it, for each frame used
+    (a setpoint that sends a frame again, a step without a new sample, is not a frame's
+    latency)."""
+    first: dict[float, float] = {}
+    for t_out, _mseq, t_w in frames:
+        if t_w not in first or t_out < first[t_w]:
+            first[t_w] = t_out
+    return [t_out - t_w for t_w, t_out in first.items()]
 
 
 def setpoint_frames(setpoints: list[Any], writes: list[Any]) -> list[tuple[float, int, float]]:
@@ -167,7 +182,7 @@ def uplink_latency_s(
         sends = by_seq.get(int(seq))
         if not sends:
             continue
-        i = bisect.bisect_right(sends, (float(t_rx), math.inf)) - 1
+        i = bisect.bisect_right(sends, (float(t_rx) + SLACK_S, math.inf)) - 1
         if i < 0:
             continue
         t_out, t_w = sends[i]
@@ -186,7 +201,9 @@ def stream(setpoints_t_s: list[float]) -> dict[str, float]:
     span_s = min(STREAM_S, ts[-1] - ts[0])
     count = bisect.bisect_left(ts, ts[0] + span_s)
     # the most in any second that starts at a setpoint and ends inside the stream
-    ends = [bisect.bisect_left(ts, t + 1.0) - i for i, t in enumerate(ts) if t + 1.0 <= ts[-1]]
+    # (half open, a nanosecond short: a steady stream counts rate_hz, not rate_hz + 1)
+    ends = [bisect.bisect_left(ts, t + 1.0 - 1e-9) - i for i, t in enumerate(ts)
+            if t + 1.0 <= ts[-1]]  # fmt: skip
     most = max(ends) if ends else math.nan
     gaps = [b - a for a, b in itertools.pairwise(ts)]
     return {"per_s": count / span_s if span_s > 0 else math.nan, "max_in_1s": float(most),
@@ -212,7 +229,8 @@ def analyse(out: dict[str, Any]) -> dict[str, Any]:
     tele = telemetry_latency_s(out.get("platform") or [], vehicle.get("sent") or [])
     up = uplink_latency_s(frames, vehicle.get("setpoints_in") or [])
     return {
-        "paddle_to_setpoint": _ms([t_out - t_w for t_out, _s, t_w in frames]),
+        "paddle_to_setpoint": _ms(first_uses(frames)),
+        "setpoints_with_frame": len(frames),  # of them, sending a frame again: the rest
         "hand_change_to_setpoint": {**_ms(hands), "missed": hands_missed},
         "head_to_gimbal": {**_ms(head), "missed": head_missed},
         "telemetry_to_platform": _ms(tele["total"]),

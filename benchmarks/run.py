@@ -65,7 +65,7 @@ SIZES = {
     # that a busy machine let fall into the climb held none (no drift figure).
     # smoke: one rig that has everything (benchmarks.arrival.SMOKE_RIG) per trigger
     "smoke": Sizes(2, 0.6, (30, 250), 2, 0.6, True, 1, 30, 4, 1, 300, 1, 2, 0.6, 1, 0.6,
-                   1, 2, 0.6, False, 1, 1, 1.0),
+                   1, 2, 0.6, False, 1, 1, 1.5),
 }
 
 # design §7, beside each figure: (key, limit, "<" or "<=" or ">=" , what)
