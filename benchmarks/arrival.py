@@ -48,6 +48,10 @@ STREAM_S = 10.0  # setpoints a second are counted over this long (the issue's 10
 # bytes after the write, a kernel's arrival stamp is taken to monotonic by an offset.
 # A sequence number comes back after 256 packets (>= 1.9 s here): 1 ms cannot mismatch.
 SLACK_S = 1e-3
+# flyer's bytes out are kept for the measured windows only, the vehicle's receipts from
+# its start: a receipt after the windows would match a send 256 packets before (5-8 s),
+# so a setpoint's way to the vehicle is taken only when under this (the radio: 0.1-0.4 s)
+MAX_UPLINK_S = 1.0
 
 
 def _by_key(stamps: Iterable[Any], key_len: int) -> dict[tuple[int, ...], list[float]]:
@@ -186,6 +190,8 @@ def uplink_latency_s(
         if i < 0:
             continue
         t_out, t_w = sends[i]
+        if float(t_rx) - t_out > MAX_UPLINK_S:  # sent before the windows' end, or lost
+            continue
         total.append(float(t_rx) - t_w)
         flyer.append(t_out - t_w)
     return {"total": total, "flyer": flyer}

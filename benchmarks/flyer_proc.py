@@ -277,7 +277,8 @@ def _watch_feedback(d: BenchDaemon, p: Probe) -> None:
 def _instrument(d: BenchDaemon) -> Probe:
     p = d.probe = Probe()
     d.tick_lateness = _Lateness(p)
-    d.paddles = _StampedLatest(p)
+    if type(d.paddles) is Latest:  # a holder of the daemon's own kind (one that triggers
+        d.paddles = _StampedLatest(p)  # a step, say) is left alone: no own work, no harm
     real_wait = getattr(d, "_wait_deadline", None)
     if real_wait is not None:  # the tick's own work: its wake -> its wait (issue 13's code)
 

@@ -72,7 +72,9 @@ def test_telemetry_is_matched_on_message_and_sequence_and_split_at_flyer():
 
 def test_the_uplink_splits_the_hand_to_vehicle_time_at_flyers_bytes():
     frames = [(1.010, 200, 1.000), (1.043, 201, 1.034)]
-    received = [(200, 1.130), (201, 1.150), (99, 1.2)]  # 99: never sent in the window
+    # 99: never sent in the windows; the second 200: flyer's next packet numbered 200,
+    # sent after the windows (flyer's stamps end there, the vehicle's do not)
+    received = [(200, 1.130), (201, 1.150), (99, 1.2), (200, 8.0)]
     got = uplink_latency_s(frames, received)
     assert [round(x, 6) for x in got["total"]] == [0.13, 0.116]
     assert [round(x, 6) for x in got["flyer"]] == [0.01, 0.009]
