@@ -10,7 +10,7 @@ Three rigs (benchmarks.rig.Rig), each run once per trigger (`--trigger arrival|t
   setpoint: the frame it used written -> its bytes), `telemetry_to_platform`,
   `head_to_gimbal`, the stream, and the CPU at 30 Hz;
 - `fast_hands`: the paddles at 50 Hz against 30 setpoints a second: a change of the
-  hands (every 0.5 s; the first frame of a new position written -> the first setpoint
+  hands (every 0.4-0.6 s; the first frame of a new position written -> the first setpoint
   that used a frame of it) and the stream (setpoints a second, their spacing);
 - `radio`: the emulated SiK pair between flyer and the vehicle (configs/sim-radio.yaml's
   radio, telemetry at 10 Hz, no gimbal: the stock radio carries ~2.9 kB/s a way): a
@@ -18,7 +18,7 @@ Three rigs (benchmarks.rig.Rig), each run once per trigger (`--trigger arrival|t
   the vehicle -> the platform frame; flyer's share is the part from flyer's receipt (a
   frame read, a packet's kernel arrival) to flyer's bytes, the rest the radio's.
 `smoke` runs one rig that has all of it (50 Hz hands, the radio, the gimbal) per
-trigger, the hands and head changing every 0.25 s: the figures are there, not what
+trigger, the hands and head changing every 0.2-0.3 s: the figures are there, not what
 they measure.
 """
 

@@ -7,13 +7,14 @@ the decoding and the tick's work are the same as on a flight.
     python -m benchmarks.devices_proc CONFIG [--hands switch] [--head switch] [--switch-s S]
 
 `--hands switch` (issue 22): the fake Birdly's hands jump between two positions every
-`--switch-s` (0.5 s) instead of holding level, both a right turn (roll 10 and 25 deg)
-so the vehicle circles inside the fence; `--head switch`: the head IMU's `#YPR` lines
-jump between two poses (yaw 15 deg left and right, pitch -5 and +5 deg) every S, a
-quarter of S after the hands, so the gimbal's two causes (the velocity command and the
-head) do not change together. Each change is stamped at the write of its first frame
-or line (`hand_switches`, `head_switches`: [monotonic s, position 0/1]); each paddle
-frame written is stamped with its sequence number (`paddle_writes`).
+`--switch-s` (0.5 s on average, each interval 0.8-1.2 x it, seeded) instead of holding
+level, both a right turn (roll 10 and 25 deg) so the vehicle circles inside the fence;
+`--head switch`: the head IMU's `#YPR` lines jump between two poses (yaw 15 deg left
+and right, pitch -5 and +5 deg) as often, a quarter of S after the hands (the same
+seeded intervals), so the gimbal's two causes (the velocity command and the head) do
+not change together. Each change is stamped at the write of its first frame or line
+(`hand_switches`, `head_switches`: [monotonic s, position 0/1]); each paddle frame
+written is stamped with its sequence number (`paddle_writes`).
 """
 
 from __future__ import annotations
@@ -21,7 +22,7 @@ from __future__ import annotations
 import argparse
 import asyncio
 import json
-import math
+import random
 import sys
 import time
 from typing import Any
@@ -37,17 +38,24 @@ HEAD_POSES = ((-15.0, -5.0, 0.0), (15.0, 5.0, 0.0))
 
 
 class Switching:
-    """Position 0 or 1, changing every `period_s` from `t0_s + offset_s`; each change
-    stamped (monotonic s, the new position) where its first frame is written."""
+    """Position 0 or 1, changing every `period_s` on average (0.8-1.2 x, seeded: a fixed
+    period would meet the 30 Hz tick and the 50 Hz frames at the same phase at every
+    change, and a run would measure one phase), the first from `t0_s + offset_s`; each
+    change stamped (monotonic s, the new position) where its first frame is written."""
 
-    def __init__(self, period_s: float, offset_s: float = 0.0) -> None:
+    def __init__(self, period_s: float, offset_s: float = 0.0, seed: int = 22) -> None:
         self.period_s = period_s
-        self.t0_s = time.monotonic() + offset_s
+        self._rng = random.Random(seed)
+        self._position = 0
+        self._next_s = time.monotonic() + offset_s + period_s
         self.current = -1
         self.switches: list[tuple[float, int]] = []
 
     def position(self, now_s: float) -> int:
-        return math.floor((now_s - self.t0_s) / self.period_s) % 2
+        while now_s >= self._next_s:  # asked with rising times, by one writer
+            self._position ^= 1
+            self._next_s += self.period_s * self._rng.uniform(0.8, 1.2)
+        return self._position
 
     def written(self, position: int, t_s: float) -> None:
         if position != self.current:
