@@ -73,15 +73,16 @@ def _latest_before(times: list[float] | None, t_s: float) -> float:
     return times[i] if i >= 0 else math.nan
 
 
-def first_uses(frames: list[tuple[float, int, float]]) -> list[float]:
-    """A paddle frame written -> the first setpoint that used it, for each frame used
-    (a setpoint that sends a frame again, a step without a new sample, is not a frame's
+def first_uses(frames: list[tuple[float, int, float]]) -> list[tuple[float, int, float]]:
+    """Of `frames` (setpoint_frames), the first setpoint that used each paddle frame (a
+    setpoint that sends a frame again, a step without a new sample, is not a frame's
     latency)."""
-    first: dict[float, float] = {}
-    for t_out, _mseq, t_w in frames:
-        if t_w not in first or t_out < first[t_w]:
-            first[t_w] = t_out
-    return [t_out - t_w for t_w, t_out in first.items()]
+    first: dict[float, tuple[float, int, float]] = {}
+    for row in frames:
+        t_w = row[2]
+        if t_w not in first or row[0] < first[t_w][0]:
+            first[t_w] = row
+    return sorted(first.values())
 
 
 def setpoint_frames(setpoints: list[Any], writes: list[Any]) -> list[tuple[float, int, float]]:
@@ -174,8 +175,9 @@ def telemetry_latency_s(platform: list[Any], sent: list[Any]) -> dict[str, list[
 def uplink_latency_s(
     frames: list[tuple[float, int, float]], received: list[Any]
 ) -> dict[str, list[float]]:
-    """Each setpoint the vehicle received: its paddle frame written -> the vehicle's
-    receipt (`total`), of which the frame -> flyer's bytes (`flyer`)."""
+    """Each setpoint the vehicle received of `frames` (the first to use each paddle
+    frame): the frame written -> the vehicle's receipt (`total`), of which the frame ->
+    flyer's bytes (`flyer`)."""
     by_seq: dict[int, list[tuple[float, float]]] = {}
     for t_out, mseq, t_w in frames:
         by_seq.setdefault(mseq, []).append((t_out, t_w))
@@ -228,14 +230,15 @@ def analyse(out: dict[str, Any]) -> dict[str, Any]:
     fakes = out.get("devices") or {}
     vehicle = out.get("vehicle") or {}
     frames = setpoint_frames(out.get("setpoints") or [], fakes.get("paddle_writes") or [])
+    firsts = first_uses(frames)
     hands, hands_missed = change_latency_s(fakes.get("hand_switches") or [],
                                            [(t_out, t_w) for t_out, _s, t_w in frames])
     head, head_missed = head_change_latency_s(fakes.get("head_switches") or [],
                                               out.get("gimbal") or [])  # fmt: skip
     tele = telemetry_latency_s(out.get("platform") or [], vehicle.get("sent") or [])
-    up = uplink_latency_s(frames, vehicle.get("setpoints_in") or [])
+    up = uplink_latency_s(firsts, vehicle.get("setpoints_in") or [])
     return {
-        "paddle_to_setpoint": _ms(first_uses(frames)),
+        "paddle_to_setpoint": _ms([t_out - t_w for t_out, _s, t_w in firsts]),
         "setpoints_with_frame": len(frames),  # of them, sending a frame again: the rest
         "hand_change_to_setpoint": {**_ms(hands), "missed": hands_missed},
         "head_to_gimbal": {**_ms(head), "missed": head_missed},

@@ -26,8 +26,8 @@ def test_a_setpoint_is_matched_to_the_newest_write_of_its_frame_number():
 
 
 def test_a_frame_sent_again_counts_once_from_its_first_setpoint():
-    frames = [(1.002, 1, 1.000), (1.035, 2, 1.000), (1.036, 3, 1.034)]
-    assert sorted(round(x, 6) for x in first_uses(frames)) == [0.002, 0.002]
+    frames = [(1.035, 2, 1.000), (1.002, 1, 1.000), (1.036, 3, 1.034)]
+    assert first_uses(frames) == [(1.002, 1, 1.000), (1.036, 3, 1.034)]
 
 
 def test_a_change_of_the_hands_waits_for_the_first_setpoint_that_used_a_new_frame():
