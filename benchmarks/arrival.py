@@ -7,11 +7,12 @@ receipts (benchmarks.vehicle_proc), flyer its bytes out (benchmarks.flyer_proc).
 Three rigs (benchmarks.rig.Rig), each run once per trigger (`--trigger arrival|tick`,
 `Daemon.FIXED_TICK`) in a round, the order alternating by round:
 - `cmd_rate`: the paddles at the command rate (30 Hz): `paddle_to_setpoint` (each
-  setpoint: the frame it used written -> its bytes), `telemetry_to_platform`,
-  `head_to_gimbal`, the stream, and the CPU at 30 Hz;
-- `fast_hands`: the paddles at 50 Hz against 30 setpoints a second: a change of the
-  hands (every 0.4-0.6 s; the first frame of a new position written -> the first setpoint
-  that used a frame of it) and the stream (setpoints a second, their spacing);
+  frame a setpoint used: written -> the first such setpoint's bytes),
+  `telemetry_to_platform`, `head_to_gimbal`, the stream;
+- `fast_hands`: the paddles at 50 Hz (the rig's rate) against 30 setpoints a second: a
+  change of the hands (every 0.4-0.6 s; the first frame of a new position written ->
+  the first setpoint that used a frame of it), the stream (setpoints a second, their
+  spacing) and the CPU at 30 Hz (also taken in `cmd_rate`);
 - `radio`: the emulated SiK pair between flyer and the vehicle (configs/sim-radio.yaml's
   radio, telemetry at 10 Hz, no gimbal: the stock radio carries ~2.9 kB/s a way): a
   hand frame written -> the setpoint received by the vehicle, a state packet sent by
@@ -281,7 +282,10 @@ FIGURES: list[tuple[str, str, tuple[str, ...]]] = [
     ("radio_telemetry_to_platform_{t}_p99_ms", "radio", ("telemetry_to_platform", "p99_ms")),
     ("radio_telemetry_to_platform_flyer_{t}_p50_ms", "radio", ("telemetry_flyer", "p50_ms")),
     ("radio_telemetry_to_platform_flyer_{t}_p99_ms", "radio", ("telemetry_flyer", "p99_ms")),
-    ("cpu_30hz_{t}_pct", "cmd_rate", ("cpu_pct",)),
+    # the rig's own paddle rate (50 Hz, configs/sim-devices.yaml), 30 setpoints a second:
+    # with a step on each arrival the dearer case; and with the paddles at 30 Hz
+    ("cpu_30hz_{t}_pct", "fast_hands", ("cpu_pct",)),
+    ("cpu_30hz_paddles_30hz_{t}_pct", "cmd_rate", ("cpu_pct",)),
 ]
 # (ratio name, figure of the numerator and denominator with "{t}"): arrival / tick
 RATIOS = [

@@ -151,18 +151,6 @@ def run_flyer(
                     text=True, cwd=ROOT,
                 )  # fmt: skip
             procs.append(vehicle)
-            radio = None
-            if rig is not None:
-                _read_json_line(vehicle, "simulated vehicle")  # it listens
-                if rig.radio:
-                    radio = subprocess.Popen(
-                        _python("benchmarks.radio_proc", str(_radio_config(tmp)), str(port)),
-                        stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                        text=True, cwd=ROOT,
-                    )  # fmt: skip
-                    procs.append(radio)
-                    ground = int(_read_json_line(radio, "radio")["port"])
-                    link_out = f"udpout:127.0.0.1:{ground}"
             devices_args = [str(sim_cfg)]
             if rig is not None:
                 devices_args += ["--hands", rig.hands, "--head", rig.head,
@@ -173,6 +161,18 @@ def run_flyer(
                 text=True, cwd=ROOT,
             )
             procs.append(devices)
+            radio = None
+            if rig is not None and rig.radio:  # the three start side by side
+                radio = subprocess.Popen(
+                    _python("benchmarks.radio_proc", str(_radio_config(tmp)), str(port)),
+                    stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                    text=True, cwd=ROOT,
+                )  # fmt: skip
+                procs.append(radio)
+            if rig is not None:
+                _read_json_line(vehicle, "simulated vehicle")  # it listens
+            if radio is not None:
+                link_out = f"udpout:127.0.0.1:{int(_read_json_line(radio, 'radio')['port'])}"
             paths = _read_json_line(devices, "fake devices")
             cfg = bench_config_data(rate_hz, link_out, paths, str(Path(tmp) / "flights"))
             if rig is not None:

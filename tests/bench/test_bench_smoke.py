@@ -54,7 +54,8 @@ FIGURES = [
     *(f"{m}_{t}" for m in ("setpoints_per_s_50hz", "setpoints_per_s_30hz",
                            "setpoints_max_in_1s_50hz")
       for t in ("arrival", "tick")),
-    "cpu_30hz_arrival_pct", "cpu_30hz_tick_pct",
+    "cpu_30hz_arrival_pct", "cpu_30hz_tick_pct", "cpu_30hz_paddles_30hz_arrival_pct",
+    "cpu_30hz_paddles_30hz_tick_pct",
     *(f"ratio_{m}_arrival_over_tick" for m in (
         "paddle_to_setpoint_30hz_p50", "hand_change_to_setpoint_50hz_p99",
         "telemetry_to_platform_p99", "head_to_gimbal_p99", "radio_hand_to_vehicle_flyer_p50",
