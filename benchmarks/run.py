@@ -51,6 +51,7 @@ class Sizes:
     arrival_rounds: int = 0
     arrival_windows: int = 0
     arrival_window_s: float = 0.0
+    arrival_one_rig: bool = False  # smoke: one rig with all of it (arrival.SMOKE_RIG)
 
 
 SIZES = {
@@ -63,9 +64,8 @@ SIZES = {
                    2, 2, 5.0, 1, 8.0, 2, 3, 4.0, True, 1, 2, 5.5),
     # Smoke waits for steering too: only a steering tick writes a setpoint, and windows
     # that a busy machine let fall into the climb held none (no drift figure).
-    # smoke: one rig that has everything (benchmarks.arrival.SMOKE_RIG) per trigger
     "smoke": Sizes(2, 0.6, (30, 250), 2, 0.6, True, 1, 30, 4, 1, 300, 1, 2, 0.6, 1, 0.6,
-                   1, 2, 0.6, False, 1, 1, 1.5),
+                   1, 2, 0.6, False, 1, 1, 1.5, True),
 }
 
 # design §7, beside each figure: (key, limit, "<" or "<=" or ">=" , what)
@@ -118,22 +118,22 @@ def collect_view(sizes: Sizes, log: Any) -> dict[str, Any]:
             "mavproxy": {"available": False, "version": None, "reason": "--only view"}}
 
 
-def _arrival(sizes: Sizes, log: Any, smoke: bool) -> dict[str, Any]:
+def _arrival(sizes: Sizes, log: Any) -> dict[str, Any]:
     log(f"latency from arrival against the fixed tick: {sizes.arrival_rounds} rounds x "
         f"{len(arrival.RIGS)} rigs x 2 triggers x {sizes.arrival_windows} x "
         f"{sizes.arrival_window_s:g} s")  # fmt: skip
     return arrival.measure(sizes.arrival_rounds, sizes.arrival_windows, sizes.arrival_window_s,
-                           smoke, log)  # fmt: skip
+                           sizes.arrival_one_rig, log)  # fmt: skip
 
 
-def collect_arrival(sizes: Sizes, log: Any, smoke: bool) -> dict[str, Any]:
+def collect_arrival(sizes: Sizes, log: Any) -> dict[str, Any]:
     """`--only arrival`: the latencies from arrival alone (issue 22)."""
-    arr = _arrival(sizes, log, smoke)
+    arr = _arrival(sizes, log)
     return {"figures": arr["figures"], "details": {"arrival": arr["details"]},
             "mavproxy": {"available": False, "version": None, "reason": "--only arrival"}}
 
 
-def collect(sizes: Sizes, use_mavproxy: bool, log: Any, smoke: bool = False) -> dict[str, Any]:
+def collect(sizes: Sizes, use_mavproxy: bool, log: Any) -> dict[str, Any]:
     figures: dict[str, Any] = {}
     details: dict[str, Any] = {}
     known: dict[float, dict[str, Any]] = {}
@@ -174,7 +174,7 @@ def collect(sizes: Sizes, use_mavproxy: bool, log: Any, smoke: bool = False) -> 
         figures.update(vw["figures"])
         details["view"] = vw["details"]
     if sizes.arrival_rounds:
-        arr = _arrival(sizes, log, smoke)
+        arr = _arrival(sizes, log)
         figures.update(arr["figures"])
         details["arrival"] = arr["details"]
     log("round trip: floor, flyer, MAVProxy ...")
@@ -262,9 +262,9 @@ def main(argv: list[str] | None = None) -> int:
     if args.only == "view":
         result.update(collect_view(SIZES[name], log))
     elif args.only == "arrival":
-        result.update(collect_arrival(SIZES[name], log, args.smoke))
+        result.update(collect_arrival(SIZES[name], log))
     else:
-        result.update(collect(SIZES[name], not args.no_mavproxy, log, args.smoke))
+        result.update(collect(SIZES[name], not args.no_mavproxy, log))
     result["targets"] = verdicts(result["figures"])
     result["duration_s"] = round(time.monotonic() - t0, 1)
     args.out.parent.mkdir(parents=True, exist_ok=True)
