@@ -409,13 +409,13 @@ async def _measure(args: argparse.Namespace) -> dict[str, Any]:
         prof.enable()
     p.raw = getattr(d.paddle_source, "raw", None)  # serial paddles: frames with a seq
     p.on = True
-    t0, c0, o0 = time.monotonic(), time.process_time(), d.tick_overruns
+    t0, c0, o0 = time.monotonic(), time.process_time(), getattr(d, "tick_overruns", 0)
     s0, x0 = os.times().system, context_switches()
     th0 = thread_cpu_s()
     marks: dict[str, int] = {}
     for _ in range(args.windows):
         await asyncio.sleep(args.window_s)
-        t1, c1, o1 = time.monotonic(), time.process_time(), d.tick_overruns
+        t1, c1, o1 = time.monotonic(), time.process_time(), getattr(d, "tick_overruns", 0)
         s1, x1 = os.times().system, context_switches()
         th1 = thread_cpu_s()
         windows.append(_window(p, marks, t0, t1, c0, c1, o1 - o0))
@@ -553,7 +553,7 @@ def main() -> None:
         Daemon.ONE_WAKE_DEADLINE = args.deadline == "timerfd"
     realtime = runtime.request_realtime() if args.realtime else None
     # what the tick's wait will be (the daemon decides at its first tick, in this thread)
-    one_wake = Daemon.ONE_WAKE_DEADLINE
+    one_wake = getattr(Daemon, "ONE_WAKE_DEADLINE", None)
     if one_wake is None:
         one_wake = getattr(Daemon, "FEW_WAKEUPS", True) and realtime_scheduled()
     loop_name = runtime.loop_factory(args.loop)[1]
