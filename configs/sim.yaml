@@ -102,7 +102,7 @@ feedback:
     max_roll_deg: 25         # platform roll limit (deg)
     max_pitch_deg: 20        # platform pitch limit (deg)
     max_rate_dps: 40         # platform slew limit (deg/s): it never jerks
-    max_frame_hz: 60         # frames a second the platform takes at most (Hz)
+    max_frame_hz: 100        # frames a second the platform takes at most (Hz)
   fan:
     full_speed_mps: 15       # flight speed at which the fan runs at full duty (m/s)
   gimbal:

@@ -397,7 +397,7 @@ class PlatformConfig(_Model):
     max_rate_dps: float = Field(40.0, gt=0, le=500)
     # the most frames a second the device takes: a vehicle packet's frame goes out when it
     # arrives, within this (and at least at vehicle.rate_hz while nothing arrives)
-    max_frame_hz: float = Field(60.0, gt=0, le=1000)
+    max_frame_hz: float = Field(100.0, gt=0, le=1000)
 
 
 class FanConfig(_Model):

@@ -62,6 +62,9 @@ PARAMS_RESTORE_S = 0.3  # of that: vehicle.params_restore, beside the stop's zer
 STOP_SETPOINTS = 3  # zero-velocity setpoints sent on the way out
 STALL_S = 0.25  # a tick this late is a stall: skip ahead instead of catching up
 PLATFORM_PARK_S = 0.4  # of that second: the platform eases towards level, then STOP
+# a head sample that turns the head by more than this from the last aim's is a change: its
+# gimbal command goes out at once (a tracker's noise is a few hundredths of a degree)
+HEAD_CHANGE_RAD = math.radians(0.5)
 
 
 FAILSAFE_ACTIONS = {
@@ -186,11 +189,12 @@ class Daemon:
         rate_hz = cfg.vehicle.rate_hz
         self.setpoints = Stream(rate_hz, rate_hz)
         self.frames = Stream(cfg.feedback.platform.max_frame_hz, rate_hz, reserve=0.0)
-        self.aims = Stream(cfg.feedback.gimbal.rate_hz, rate_hz, reserve=0.0)
+        self.aims = Stream(cfg.feedback.gimbal.rate_hz, rate_hz)
         self._wake = Wakeup()  # an arrival wakes the control loop
         self._step_s = math.nan  # the last step, gimbal aim
         self._aim_s = math.nan
         self._hands_used: tuple[float, float] | None = None  # (left, right) deg of the last step
+        self._head_used: tuple[float, float] | None = None  # (yaw, pitch) rad of the last aim
         self._envelope_acts = False  # the last step's envelope pushed, braked or hovered
         self._envelope_arrivals = 0  # position packets that ran a step for the envelope
         self._steer_commands = 0  # setpoints sent while steering, and when
@@ -450,8 +454,8 @@ class Daemon:
                     self.tick_lateness.add(now_s - steps.deadline_s())
                 self._step(now_s)
                 steps.sent(now_s)
-                if gimbal is not None:  # the camera follows the new command
-                    aims.arrive(now_s)
+                if gimbal is not None:  # the camera's base follows the command: a repeat,
+                    aims.arrive(now_s, changed=False)  # the head's turns keep a token
                 step_s = steps.due_s(now_s)
             aim_s = math.inf
             if gimbal is not None and self.phase != Phase.WAITING:
@@ -483,8 +487,12 @@ class Daemon:
         self.setpoints.arrive(t_s, changed)
         self._wake.set()
 
-    def _head_arrived(self, _pose: HeadPose, t_s: float) -> None:
-        self.aims.arrive(t_s)
+    def _head_arrived(self, pose: HeadPose, t_s: float) -> None:
+        # a turn of the head goes out at once; a head held still only with a token to spare
+        used = self._head_used
+        changed = used is None or max(abs(pose.yaw_rad - used[0]),
+                                      abs(pose.pitch_rad - used[1])) > HEAD_CHANGE_RAD  # fmt: skip
+        self.aims.arrive(t_s, changed)
         self._wake.set()
 
     def _vehicle_arrived(self, kind: str, t_s: float) -> None:
@@ -496,10 +504,15 @@ class Daemon:
                 self.setpoints.arrive(t_s)
                 self._wake.set()
             return
-        self.frames.arrive(t_s)
-        if kind == "GLOBAL_POSITION_INT" and self._envelope_would_act():
-            self.setpoints.arrive(t_s)
-            self._envelope_arrivals += 1
+        if kind == "GLOBAL_POSITION_INT":
+            s = self.session
+            if s is not None and s.velocity_t_s == t_s:  # its velocity was taken: no
+                self.frames.arrive(t_s)  # LOCAL_POSITION_NED's finer one (an old autopilot)
+            if self._envelope_would_act():
+                self.setpoints.arrive(t_s)
+                self._envelope_arrivals += 1
+        else:  # ATTITUDE (yaw rate), LOCAL_POSITION_NED (velocity): what the platform shows
+            self.frames.arrive(t_s)
         self._wake.set()
 
     def _envelope_would_act(self) -> bool:
@@ -637,6 +650,8 @@ class Daemon:
         last_s, self._aim_s = self._aim_s, now_s
         dt_s = now_s - last_s if math.isfinite(last_s) else 1.0 / self.cfg.vehicle.rate_hz
         head = self.head.fresh(now_s, self.cfg.inputs.head.max_age_s)
+        if head is not None:
+            self._head_used = (head.yaw_rad, head.pitch_rad)
         self.gimbal_out.tick(self.last_command, head, now_s, dt_s)
 
     def read_link(self, now_s: float) -> None:
