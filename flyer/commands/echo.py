@@ -46,7 +46,8 @@ class _Echo(asyncio.DatagramProtocol):
         self.errors = 0
         self.peers: set[Any] = set()
         self._far: dict[Any, Any] = {}  # peer -> its FeedbackFarEnd
-        self._timers: dict[Any, asyncio.TimerHandle] = {}
+        # peer -> (due time s, handle): uvloop's call_at returns a Handle without when()
+        self._timers: dict[Any, tuple[float, asyncio.Handle]] = {}
 
     def connection_made(self, transport: asyncio.BaseTransport) -> None:
         self.transport = transport  # type: ignore[assignment]
@@ -71,7 +72,7 @@ class _Echo(asyncio.DatagramProtocol):
                 del self._far[old]
                 timer = self._timers.pop(old, None)
                 if timer is not None:
-                    timer.cancel()
+                    timer[1].cancel()
             far = self._far[addr] = self._far_end()
         now_s = asyncio.get_running_loop().time()
         for reply in far.on_frame(data, now_s):
@@ -87,13 +88,14 @@ class _Echo(asyncio.DatagramProtocol):
             return
         due_s = far.next_tick_s()
         timer = self._timers.get(addr)
-        if timer is not None and timer.when() <= due_s:
+        if timer is not None and timer[0] <= due_s:
             return
         if timer is not None:
-            timer.cancel()
+            timer[1].cancel()
             del self._timers[addr]
         if due_s < float("inf"):
-            self._timers[addr] = asyncio.get_running_loop().call_at(due_s, self._tick, addr)
+            handle = asyncio.get_running_loop().call_at(due_s, self._tick, addr)
+            self._timers[addr] = (due_s, handle)
 
     def _tick(self, addr: Any) -> None:
         self._timers.pop(addr, None)
@@ -106,8 +108,8 @@ class _Echo(asyncio.DatagramProtocol):
         self._schedule(addr)
 
     def close(self) -> None:
-        for timer in self._timers.values():
-            timer.cancel()
+        for _due_s, handle in self._timers.values():
+            handle.cancel()
         self._timers.clear()
 
     def error_received(self, exc: Exception) -> None:

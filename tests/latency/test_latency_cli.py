@@ -74,7 +74,7 @@ def test_latency_test_against_flyer_echo_on_loopback(echo_server, tmp_path):
         assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     echo.send_signal(signal.SIGINT)
     _, echo_err = echo.communicate(timeout=10)
-    assert echo.returncode == 0
+    assert echo.returncode == 0 and "Traceback" not in echo_err
     assert "0 datagrams echoed, " in echo_err and "feedback frames sent to 1 peer" in echo_err
 
 
@@ -252,3 +252,43 @@ async def test_serial_loopback_plug_on_a_pseudo_terminal():
     (row,) = result["rows"]
     assert row["sent"] == 40 and row["received"] == 40 and row["corrupt"] == 0
     assert row["rtt_ms"]["median"] < 50
+
+
+def test_echo_feedback_clock_runs_on_uvloop():
+    """flyer echo runs on uvloop (flyer.link.runtime's default), whose call_at returns a
+    plain Handle without when() for a time under a millisecond away (a tick due now: a
+    high rate, or a loop running late); the next command then raised AttributeError in
+    the protocol (issue 24: two tracebacks in a normal latency-test). Commands at 5 kHz,
+    two in the same loop iteration: feedback goes out and the loop reports no error."""
+    pytest.importorskip("uvloop")
+    from flyer.commands.echo import _Echo
+    from flyer.latency.probe import ProbeDecoder, encode_probe
+    from flyer.link.runtime import loop_factory
+
+    factory, name = loop_factory("uvloop")
+    assert name == "uvloop"
+    loop_errors: list[dict] = []
+    sent: list[bytes] = []
+
+    class Transport:
+        def sendto(self, data, addr):
+            sent.append(data)
+
+    async def main():
+        loop = asyncio.get_running_loop()
+        loop.set_exception_handler(lambda _loop, ctx: loop_errors.append(ctx))
+        echo = _Echo()
+        echo.connection_made(Transport())
+        peer = ("127.0.0.1", 40000)
+        for seq in range(20):  # one feedback tick 0.1 ms after each: due at once
+            echo.datagram_received(encode_probe(1, seq, seq, 21, 5000.0, 56), peer)
+            echo.datagram_received(encode_probe(1, seq + 100, seq, 21, 5000.0, 56), peer)
+            await asyncio.sleep(0.002)
+        echo.close()
+        return echo
+
+    with asyncio.Runner(loop_factory=factory) as runner:
+        echo = runner.run(main())
+    assert loop_errors == []
+    assert echo.feedback > 0 and echo.errors == 0
+    assert any(p.feedback for data in sent for p in ProbeDecoder().feed(data))
