@@ -12,7 +12,7 @@ from flyer.commands.common import EXIT_OK, EXIT_USAGE, load_or_report
 
 def register(sub: Any) -> None:
     check = sub.add_parser("check-config", help="validate a config file and exit")
-    check.add_argument("file", type=Path)
+    check.add_argument("file", type=Path, help="the YAML config to check")
     check.set_defaults(handler=cmd_check_config)
 
 

@@ -23,11 +23,12 @@ def register(sub: Any) -> None:
     simv.add_argument("--link", default="tcpin:127.0.0.1:5760",
                       help="where it listens or sends (default tcpin:127.0.0.1:5760, like SITL)")
     simv.add_argument("--config", type=Path, default=None, help="config whose sim: section to use")
-    simv.add_argument("--duration", type=float, default=None, metavar="SECONDS")
+    simv.add_argument("--duration", type=float, default=None, metavar="SECONDS",
+                      help="stop after this many seconds (default: until Ctrl-C)")
     simv.add_argument("--param", action="append", default=[], metavar="NAME=VALUE",
                       help="an ArduCopter parameter's value at power-up (repeatable; "
                            "over the config's sim.params)")
-    simv.add_argument("--json-logs", action="store_true")
+    simv.add_argument("--json-logs", action="store_true", help="log JSON lines instead of text")
     simv.set_defaults(handler=cmd_sim_vehicle)
 
 
