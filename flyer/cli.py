@@ -9,6 +9,8 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import os
+import sys
 
 from flyer import __version__
 
@@ -41,9 +43,22 @@ def _parser() -> argparse.ArgumentParser:
     return p
 
 
+# a reader that closed the pipe early (`flyer replay DIR | head`): the status a shell
+# gives a process that SIGPIPE ended (128 + 13), and no traceback
+EXIT_PIPE = 141
+
+
 def main(argv: list[str] | None = None) -> int:
     args = _parser().parse_args(argv)
     try:
-        return int(args.handler(args))
+        status = int(args.handler(args))
+        sys.stdout.flush()  # inside the try: a pipe closed early fails here, not at exit
+        return status
     except KeyboardInterrupt:
         return EXIT_OK
+    except BrokenPipeError:
+        # Python docs, "Note on SIGPIPE": point stdout at devnull so that the interpreter's
+        # own flush at exit does not raise again
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+        return EXIT_PIPE

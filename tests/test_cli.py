@@ -1,8 +1,16 @@
 """The command line as a newcomer meets it: every option says what it is for."""
 
 import argparse
+import os
+import struct
+import subprocess
+import sys
+from pathlib import Path
 
-from flyer.cli import _parser
+import pytest
+from pymavlink.dialects.v20 import ardupilotmega as mavlink2
+
+from flyer.cli import EXIT_PIPE, _parser, main
 
 
 def _walk(parser: argparse.ArgumentParser, path: str):
@@ -28,3 +36,59 @@ def test_every_argument_of_every_sub_command_has_help_text():
     bare = [f"{path} {'/'.join(a.option_strings) or a.dest}" for path, a in walked
             if not (a.help and a.help.strip()) or a.help == argparse.SUPPRESS]
     assert bare == []
+
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def _flight(folder: Path) -> Path:
+    """A flight folder whose tlog holds 20 s of the vehicle flying north at 10 m/s."""
+    folder.mkdir()
+    vehicle = mavlink2.MAVLink(None, srcSystem=1, srcComponent=1)
+    records = [struct.pack(">Q", int((1.7e9 + t) * 1e6))
+               + vehicle.local_position_ned_encode(int(t * 1000), 10.0 * t, 0, -30, 0, 0, 0)
+               .pack(vehicle) for t in range(20)]  # fmt: skip
+    (folder / "flight.tlog").write_bytes(b"".join(records))
+    return folder
+
+
+def _flyer_into_closed_pipe(*args: str, env: dict | None = None) -> subprocess.CompletedProcess:
+    """`flyer ARGS | head` where head has already gone: the pipe's reading end is closed
+    before flyer starts, so its first write to stdout fails (EPIPE) every time."""
+    read_end, write_end = os.pipe()
+    os.close(read_end)
+    try:
+        return subprocess.run([sys.executable, "-m", "flyer", *args], stdout=write_end,
+                              stderr=subprocess.PIPE, text=True, timeout=120, cwd=ROOT,
+                              env=env or {**os.environ, "PYTHONPATH": str(ROOT)})
+    finally:
+        os.close(write_end)
+
+
+@pytest.mark.parametrize("command", ["replay", "score"])
+def test_a_reader_that_closes_the_pipe_early_gets_no_traceback(tmp_path, command):
+    """`flyer replay DIR | head`, `flyer score ... | head` (issue 24: a BrokenPipeError
+    traceback): quiet, and the status a shell gives a process ended by SIGPIPE."""
+    folder = _flight(tmp_path / "flight")
+    args = ["replay", str(folder)]
+    if command == "score":
+        course = tmp_path / "C.yaml"
+        assert main(["course", "generate", "--count", "3", "--out", str(course)]) == 0
+        args = ["score", str(folder), "--course", str(course)]
+    done = _flyer_into_closed_pipe(*args)
+    assert done.stderr == ""
+    assert done.returncode == EXIT_PIPE == 141
+
+
+def test_python_m_flyer_without_its_dependencies_says_how_in_one_line():
+    """`python3.11 -m flyer` outside the venv (issue 24: a ModuleNotFoundError traceback):
+    one line pointing at `make setup` and .venv/bin/flyer. The missing dependency is made
+    by a None in sys.modules (import fails as if it were not installed)."""
+    code = ("import runpy, sys; sys.modules['structlog'] = None; sys.argv = ['flyer', 'run', "
+            "'--config', 'configs/sim.yaml']; runpy.run_module('flyer', run_name='__main__')")
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                          timeout=60, cwd=ROOT, env={**os.environ, "PYTHONPATH": str(ROOT)})
+    assert done.returncode == 2
+    assert "Traceback" not in done.stderr and done.stderr.count("\n") == 1
+    assert "structlog" in done.stderr and "make setup" in done.stderr
+    assert ".venv/bin/flyer" in done.stderr

@@ -81,15 +81,22 @@ def register(sub: Any) -> None:
                              "of home.")
     gen.add_argument("--seed", dest="course_seed", type=int, default=1, metavar="N",
                      help="the course's seed (default 1)")
-    gen.add_argument("--out", type=Path, required=True, metavar="COURSE.yaml")
-    gen.add_argument("--count", type=int, default=course_mod.COUNT)
-    gen.add_argument("--spacing", type=float, default=course_mod.SPACING_M, metavar="M")
+    gen.add_argument("--out", type=Path, required=True, metavar="COURSE.yaml",
+                     help="the course file to write")
+    gen.add_argument("--count", type=int, default=course_mod.COUNT,
+                     help="how many waypoints (default %(default)s, the paper's)")
+    gen.add_argument("--spacing", type=float, default=course_mod.SPACING_M, metavar="M",
+                     help="distance between waypoints in m (default %(default)s)")
     gen.add_argument("--radius", type=float, default=course_mod.RADIUS_M, metavar="M",
                      help="keep waypoints this close to home (default %(default)s: inside "
                      "the default 300 m geofence and its 40 m margin)")
-    gen.add_argument("--min-alt", type=float, default=course_mod.MIN_ALT_M, metavar="M")
-    gen.add_argument("--max-alt", type=float, default=course_mod.MAX_ALT_M, metavar="M")
-    gen.add_argument("--max-turn", type=float, default=course_mod.MAX_TURN_DEG, metavar="DEG")
+    gen.add_argument("--min-alt", type=float, default=course_mod.MIN_ALT_M, metavar="M",
+                     help="lowest waypoint altitude above home in m (default %(default)s)")
+    gen.add_argument("--max-alt", type=float, default=course_mod.MAX_ALT_M, metavar="M",
+                     help="highest waypoint altitude above home in m (default %(default)s)")
+    gen.add_argument("--max-turn", type=float, default=course_mod.MAX_TURN_DEG, metavar="DEG",
+                     help="largest change of direction from one leg to the next in deg "
+                     "(default %(default)s)")
     gen.add_argument("--force", action="store_true", help="overwrite --out if it exists")
     gen.set_defaults(handler=cmd_generate)
     rep = gen_sub.add_parser("report", help="sessions in the paper's Table II form",
@@ -97,7 +104,8 @@ def register(sub: Any) -> None:
                              description="Aggregate `flyer course --pilot live` sessions: "
                              "mean and SD per mapping and input device, beside the paper's "
                              "Table II.")
-    rep.add_argument("sessions", type=Path, nargs="+", metavar="SESSION.json")
+    rep.add_argument("sessions", type=Path, nargs="+", metavar="SESSION.json",
+                     help="session files written by `flyer course --pilot live`")
     rep.add_argument("--json", dest="report_json", type=Path, default=None, metavar="FILE",
                      help="also write the table as JSON")
     rep.set_defaults(handler=cmd_report)
@@ -105,8 +113,10 @@ def register(sub: Any) -> None:
     s = sub.add_parser("score", help="score a recorded flight through a course",
                        description="Score a flight folder's track (its tlog's "
                        "LOCAL_POSITION_NED, or GLOBAL_POSITION_INT) through a course.")
-    s.add_argument("flight", type=Path, metavar="FLIGHT_DIR")
-    s.add_argument("--course", type=Path, required=True)
+    s.add_argument("flight", type=Path, metavar="FLIGHT_DIR",
+                   help="a flight folder written by `flyer run` (or its flight.tlog)")
+    s.add_argument("--course", type=Path, required=True, metavar="COURSE.yaml",
+                   help="the course to score the track through (`flyer course generate`)")
     s.add_argument("--json", action="store_true", help="print the scores as JSON")
     s.add_argument("--position", choices=("local", "global"), default="local",
                    help="track from LOCAL_POSITION_NED (default) or GLOBAL_POSITION_INT")
@@ -117,9 +127,14 @@ def register(sub: Any) -> None:
                         "paper's Fig. 12), and with --course the score of each waypoint (as "
                         "Fig. 7 and 8), written as PNG files in the flight folder. Needs "
                         "matplotlib: pip install 'flyer[plot]'.")
-    pl.add_argument("flight", type=Path, metavar="FLIGHT_DIR")
-    pl.add_argument("--course", type=Path, default=None)
-    pl.add_argument("--position", choices=("local", "global"), default="local")
+    pl.add_argument("flight", type=Path, metavar="FLIGHT_DIR",
+                    help="a flight folder written by `flyer run` (or its flight.tlog)")
+    pl.add_argument("--course", type=Path, default=None, metavar="COURSE.yaml",
+                    help="also score the flight through this course and draw the scores")
+    pl.add_argument("--position", choices=("local", "global"), default="local",
+                    help="track from LOCAL_POSITION_NED (default) or GLOBAL_POSITION_INT")
+    pl.add_argument("--out", type=Path, default=None, metavar="DIR",
+                    help="write the PNG files here (default: the flight folder)")
     pl.set_defaults(handler=cmd_plot)
 
 
@@ -415,19 +430,50 @@ def _flight_track(folder: Path, prefer: str, prog: str) -> Any:
     return track
 
 
-def _target_system(path: Path) -> int:
-    """vehicle.target_system of the flight's config.yaml; 1 when it does not say."""
+def _flight_config(path: Path) -> dict[str, Any]:
+    """The flight's config.yaml as plain data ({} when missing or unreadable)."""
     import yaml
 
     try:
         if path.stat().st_size > 1 << 20:
-            return 1
+            return {}
         data = yaml.safe_load(path.read_text(encoding="utf-8"))
-    except (OSError, yaml.YAMLError, UnicodeDecodeError, ValueError):
-        return 1
-    vehicle = data.get("vehicle") if isinstance(data, dict) else None
-    target = vehicle.get("target_system") if isinstance(vehicle, dict) else None
+    except (OSError, yaml.YAMLError, UnicodeDecodeError, ValueError, RecursionError):
+        return {}
+    return data if isinstance(data, dict) else {}
+
+
+def _section(data: Any, *keys: str) -> dict[str, Any]:
+    for key in keys:
+        data = data.get(key) if isinstance(data, dict) else None
+    return data if isinstance(data, dict) else {}
+
+
+def _target_system(path: Path) -> int:
+    """vehicle.target_system of the flight's config.yaml; 1 when it does not say."""
+    target = _section(_flight_config(path), "vehicle").get("target_system")
     return target if isinstance(target, int) and not isinstance(target, bool) else 1
+
+
+def _scripted_pilot(folder: Path) -> str | None:
+    """The config key that says the flight's hands were the simulator's scripted figure-8
+    pilot (source scripted, or a fake device "sim" replaying it: flyer.config), or None
+    when its config.yaml says a person or does not say."""
+    from flyer.records.writer import CONFIG_FILE
+
+    if not folder.is_dir():
+        return None
+    data = _flight_config(folder / CONFIG_FILE)
+    if not data:
+        return None
+    paddles = _section(data, "inputs", "paddles")
+    source = paddles.get("source", "scripted")  # flyer.config's default
+    if source == "scripted":
+        return "inputs.paddles.source: scripted"
+    device_of = {"serial": "serial", "ascii": "serial", "joystick": "joystick"}
+    if source in device_of and _section(paddles, device_of[source]).get("device") == "sim":
+        return f"inputs.paddles.{device_of[source]}.device: sim"
+    return None
 
 
 def score_summary(course_path: Path, track: Any, score: Any) -> dict[str, Any]:
@@ -456,6 +502,12 @@ def cmd_score(args: argparse.Namespace) -> int:
         return EXIT_USAGE
     score = score_track(course, track.samples)
     summary = score_summary(args.course, track, score)
+    scripted = _scripted_pilot(args.flight)
+    summary["scripted_pilot"] = scripted
+    if scripted is not None:  # a 1 % score of the sim's own flight is no one's fault
+        print(f"{prog}: note: {args.flight} was flown by the simulator's scripted pilot "
+              f"({scripted} in its config.yaml), which flies the figure-8, not this course; "
+              "the score is how near the figure-8 passes its waypoints", file=sys.stderr)
     if args.json:
         print(json.dumps(summary, indent=1))
         return EXIT_OK
@@ -486,9 +538,11 @@ def cmd_plot(args: argparse.Namespace) -> int:
     track = _flight_track(args.flight, args.position, prog)
     if track is None:
         return EXIT_USAGE
-    folder = args.flight if args.flight.is_dir() else args.flight.parent
+    flight = args.flight if args.flight.is_dir() else args.flight.parent
+    folder = flight if args.out is None else args.out
     try:
-        written = plots.plot_flight(track, course, folder)
+        folder.mkdir(parents=True, exist_ok=True)
+        written = plots.plot_flight(track, course, folder, title=flight.name)
     except OSError as exc:
         return _fail(prog, f"{folder}: cannot write ({exc.strerror or exc})")
     for path in written:

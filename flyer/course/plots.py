@@ -15,6 +15,7 @@ from pathlib import Path
 
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
+from matplotlib.patches import Patch
 
 from flyer.course.course import Course
 from flyer.course.scoring import CourseScore, Outcome, score_track
@@ -38,12 +39,15 @@ def _save(fig: Figure, path: Path) -> Path:
     return path
 
 
-def plot_flight(track: FlightTrack, course: Course | None, folder: Path) -> list[Path]:
-    """Write the pictures of this track (and its scores, with a course) into `folder`."""
+def plot_flight(track: FlightTrack, course: Course | None, folder: Path,
+                title: str | None = None) -> list[Path]:
+    """Write the pictures of this track (and its scores, with a course) into `folder`;
+    `title` names the flight (default: the folder's name)."""
     score = score_track(course, track.samples) if course is not None else None
     written = [_save(trajectory_figure(track, course, score), folder / TRAJECTORY_PNG)]
     if score is not None:
-        written.append(_save(scores_figure(score, title=str(folder.name)), folder / SCORES_PNG))
+        name = folder.name if title is None else title
+        written.append(_save(scores_figure(score, title=name), folder / SCORES_PNG))
     return written
 
 
@@ -109,14 +113,16 @@ def scores_figure(score: CourseScore, title: str = "") -> Figure:
             label=f"mean of the last {MOVING_WINDOW}")
     ax.axhline(score.mean_pct, color="black", lw=0.8, ls="--",
                label=f"mean {score.mean_pct:.1f} % (SD {score.sd_pct:.1f})")
-    for outcome in (Outcome.MISSED, Outcome.CRASHED, Outcome.LOST, Outcome.NOT_REACHED):
+    # one patch per outcome in its bars' colour (an empty ax.bar() ignores its colour)
+    handles = ax.get_legend_handles_labels()[0]
+    for outcome in Outcome:
         n = score.count(outcome)
         if n:
-            ax.bar([], [], color=_COLOURS[outcome], label=f"{outcome.value} ({n})")
+            handles.append(Patch(facecolor=_COLOURS[outcome], label=f"{outcome.value} ({n})"))
     ax.set_ylim(0, 105)
     ax.set_xlabel("waypoint")
     ax.set_ylabel("score (%)")
     ax.set_title(f"score per waypoint {title}".strip(), fontsize=9)
-    ax.legend(fontsize=7, loc="lower left")
+    ax.legend(handles=handles, fontsize=7, loc="lower left")
     ax.grid(alpha=0.3, axis="y")
     return fig

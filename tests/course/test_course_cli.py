@@ -277,3 +277,60 @@ def test_plot_without_matplotlib_is_one_line(tmp_path, capsys, monkeypatch):
     monkeypatch.delattr(flyer.course, "plots", raising=False)  # imported by an earlier test
     code, _, err = run_cli(capsys, "plot", folder)
     assert code == 2 and err.count("\n") == 1 and "pip install 'flyer[plot]'" in err
+
+
+def test_scores_legend_shows_each_outcome_in_its_bars_colour():
+    """scores.png's legend: "not_reached" in the not-reached bars' grey, not the passed
+    bars' blue (an empty ax.bar([], []) took the colour cycle's instead, issue 24)."""
+    pytest.importorskip("matplotlib")
+    from matplotlib.colors import to_rgba
+
+    from flyer.course.plots import _COLOURS, scores_figure
+    from flyer.course.scoring import Outcome, score_track
+
+    course = Course(tuple(Waypoint(40.0 * (i + 1), 0.0, 30.0) for i in range(4)),
+                    Waypoint(0.0, 0.0, 30.0))
+    # straight through the first two waypoints' centres, then the track ends
+    score = score_track(course, [(t, 10.0 * t, 0.0, 30.0) for t in range(10)])
+    assert score.count(Outcome.PASSED) == 2 and score.count(Outcome.NOT_REACHED) == 2
+    legend = scores_figure(score).axes[0].get_legend()
+    colours = {text.get_text(): to_rgba(handle.get_facecolor())
+               for text, handle in zip(legend.get_texts(), legend.legend_handles, strict=True)
+               if hasattr(handle, "get_facecolor")}
+    assert colours["not_reached (2)"] == to_rgba(_COLOURS[Outcome.NOT_REACHED])
+    assert colours["passed (2)"] == to_rgba(_COLOURS[Outcome.PASSED])
+
+
+def test_plot_out_writes_the_pictures_elsewhere(tmp_path, capsys):
+    pytest.importorskip("matplotlib")
+    save_course(generate_course(1, count=3), tmp_path / "C.yaml")
+    folder = write_flight(tmp_path / "f", [(float(t), 10.0 * t, 0.0, 30.0) for t in range(20)])
+    out_dir = tmp_path / "pictures" / "f"
+    code, out, err = run_cli(capsys, "plot", folder, "--course", tmp_path / "C.yaml",
+                             "--out", out_dir)
+    assert code == 0, err
+    assert [Path(x) for x in out.splitlines()] == [out_dir / "trajectory.png",
+                                                   out_dir / "scores.png"]
+    assert all(p.is_file() for p in (out_dir / "trajectory.png", out_dir / "scores.png"))
+    assert not (folder / "trajectory.png").exists()
+
+
+@pytest.mark.parametrize("paddles, scripted", [
+    ({"source": "scripted"}, "inputs.paddles.source: scripted"),
+    ({"source": "ascii", "serial": {"device": "sim"}}, "inputs.paddles.serial.device: sim"),
+    ({"source": "serial", "serial": {"device": "/dev/ttyACM0"}}, None),
+    ({"source": "joystick", "joystick": {"device": "/dev/input/js0"}}, None),
+])
+def test_score_says_when_the_sims_scripted_pilot_flew(tmp_path, capsys, paddles, scripted):
+    """A simulator flight scored against a course: the scripted pilot flew the figure-8,
+    not the course, and the score says so (issue 24: 1.1 % with no hint why)."""
+    save_course(generate_course(1, count=3), tmp_path / "C.yaml")
+    folder = write_flight(tmp_path / "f", [(0.0, 0.0, 0.0, 30.0), (1.0, 10.0, 0.0, 30.0)])
+    (folder / "config.yaml").write_text(json.dumps({"inputs": {"paddles": paddles}}))
+    code, out, err = run_cli(capsys, "score", folder, "--course", tmp_path / "C.yaml")
+    assert code == 0
+    assert ("flies the figure-8, not this course" in err) == (scripted is not None)
+    if scripted:
+        assert scripted in err and err.count("\n") == 1
+    code, out, _ = run_cli(capsys, "score", folder, "--course", tmp_path / "C.yaml", "--json")
+    assert json.loads(out)["scripted_pilot"] == scripted
