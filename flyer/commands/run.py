@@ -123,7 +123,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     summary = run_reporting_link_errors(main, errors, "flyer", loop=args.loop)
     if summary is None:
         return EXIT_USAGE
-    _print_summary(summary)
+    _print_summary(summary, args.json_logs or cfg.logging.json_logs)
     params_failed = bool(summary.get("vehicle_params", {}).get("failed"))
     if args.summary is not None:
         try:
@@ -138,8 +138,18 @@ def cmd_run(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
-def _print_summary(summary: dict[str, Any]) -> None:
-    keys = ("duration_s", "commands_sent", "command_rate_hz", "telemetry_messages",
-            "distance_flown_m", "min_altitude_m", "max_altitude_m", "controller_mode", "rtt_ms",
-            "loss_pct", "command_age_ms")
-    print("flight summary: " + ", ".join(f"{k}={summary.get(k)}" for k in keys), file=sys.stderr)
+SUMMARY_LINE_KEYS = ("duration_s", "commands_sent", "command_rate_hz", "command_rate_steering_hz",
+                     "telemetry_messages", "distance_flown_m", "min_altitude_m",
+                     "max_altitude_m", "controller_mode", "rtt_ms", "loss_pct", "command_age_ms")
+
+
+def _print_summary(summary: dict[str, Any], json_logs: bool) -> None:
+    """The closing line: text, or with JSON logs one more JSON line like the others."""
+    shown = {k: summary.get(k) for k in SUMMARY_LINE_KEYS
+             if k in summary or k != "command_rate_steering_hz"}
+    if json_logs:
+        import structlog
+
+        structlog.get_logger("flyer").info("flight summary", **shown)
+        return
+    print("flight summary: " + ", ".join(f"{k}={v}" for k, v in shown.items()), file=sys.stderr)

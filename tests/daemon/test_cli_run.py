@@ -54,11 +54,15 @@ def test_run_for_a_duration_writes_the_summary(tmp_path):
     assert s["telemetry_messages"] > 300
     assert s["distance_flown_m"] > 20
     assert s["controller_mode"] == "attitude"
-    # JSON logs: every stderr line but the summary is one JSON object
-    lines = [ln for ln in err.splitlines() if ln.startswith("{")]
-    assert lines and all(isinstance(json.loads(ln), dict) for ln in lines)
-    events = {json.loads(ln)["event"] for ln in lines}
+    # JSON logs: every stderr line is one JSON object, the closing summary too (issue 24:
+    # it was the one plain-text line)
+    lines = [json.loads(ln) for ln in err.splitlines() if ln.strip()]
+    assert lines and all(isinstance(ln, dict) for ln in lines)
+    events = {ln["event"] for ln in lines}
     assert {"takeoff accepted", "steering", "status"} <= events
+    assert lines[-1]["event"] == "flight summary"
+    assert lines[-1]["commands_sent"] == s["commands_sent"]
+    assert lines[-1]["distance_flown_m"] == s["distance_flown_m"]
 
 
 def test_sigterm_mid_flight_exits_zero_and_writes_the_summary(tmp_path):
@@ -92,7 +96,7 @@ def test_sigterm_mid_flight_exits_zero_and_writes_the_summary(tmp_path):
     assert s["commands_sent"] > 0
     events = [json.loads(ln)["event"] for ln in rest.splitlines() if ln.startswith("{")]
     assert "stopping: zero-velocity setpoints, then closing" in events
-    assert events[-1] == "stopped", events[-5:]
+    assert events[-2:] == ["stopped", "flight summary"], events[-5:]
     # The stop's path ran to its end: zero-velocity setpoints last, every setpoint in the
     # tlog, the records closed clean (the summary is written on a clean exit only).
     (folder,) = (tmp_path / "flights").iterdir()
