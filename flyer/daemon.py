@@ -215,6 +215,7 @@ class Daemon:
     async def run(self, stop: asyncio.Event, duration_s: float | None = None) -> dict[str, Any]:
         """Fly until `stop` is set or `duration_s` passes; return the summary."""
         self.started_s = time.monotonic()
+        error: str | None = None  # a task that failed ended the flight: not a clean stop
         try:
             async with asyncio.TaskGroup() as tg:
                 url = await self._start_vehicle_link(tg)
@@ -260,8 +261,11 @@ class Daemon:
                 tg.create_task(self._stop_when(stop, duration_s), name="stop")
         except* _Stop:
             pass
+        except* Exception as group:
+            error = "; ".join(str(e) or type(e).__name__ for e in group.exceptions)
+            raise
         finally:
-            await self._shutdown()
+            await self._shutdown(error)
         return self.summary()
 
     async def _stop_when(self, stop: asyncio.Event, duration_s: float | None) -> None:
@@ -299,7 +303,7 @@ class Daemon:
             return parse_link_url(f"udpout:127.0.0.1:{self.radio.ground_port}")
         return parse_link_url(f"udpout:127.0.0.1:{self.sim.local_port}")
 
-    async def _shutdown(self) -> None:
+    async def _shutdown(self, error: str | None = None) -> None:
         """Stop steering, level the platform, stop the fan, close: within the timeout."""
         if math.isnan(self.stopped_s):
             self.stopped_s = time.monotonic()
@@ -330,7 +334,7 @@ class Daemon:
             self.rig.close()
         log.info("stopped", phase=str(self.phase))
         if self.recorder is not None:  # flush, summary.json, close: bounded in time
-            self.recorder.close(self.summary())
+            self.recorder.close(self.summary(), error=error)
 
     # ------------------------------------------------------------- phases
     def _decide_phase(self) -> Phase:

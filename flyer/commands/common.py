@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import asyncio
 import signal
+import socket
 import sys
 from collections.abc import Callable, Coroutine
 from pathlib import Path
@@ -57,3 +58,26 @@ def run_reporting_link_errors(
     if failed:
         return None
     return True if result is None else result
+
+
+def view_port_problem(host: str, port: int) -> str | None:
+    """Why `--view HOST:PORT` could not listen, or None. Checked before anything starts (a
+    simulator, a flight folder, the URLs printed) by binding it once as the view's server
+    will (SO_REUSEADDR: another listener refuses it, a closed one's TIME_WAIT does not).
+    Port 0 is any free port: nothing to check."""
+    where = f"--view {host}:{port}: cannot listen"
+    if port == 0:
+        return None
+    try:
+        infos = socket.getaddrinfo(host, port, type=socket.SOCK_STREAM,
+                                   flags=socket.AI_PASSIVE)
+    except (OSError, UnicodeError) as exc:
+        return f"{where} ({getattr(exc, 'strerror', None) or exc})"
+    for family, kind, proto, _name, addr in infos:
+        with socket.socket(family, kind, proto) as probe:
+            probe.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+            try:
+                probe.bind(addr)
+            except OSError as exc:
+                return f"{where} ({exc.strerror or exc})"
+    return None

@@ -318,6 +318,11 @@ def cmd_course_live(args: argparse.Namespace, cfg: Any, course: Any) -> int:
     if args.mode:
         cfg = cfg.model_copy(update={"controller": cfg.controller.model_copy(
             update={"mode": args.mode})})
+    from flyer.commands.common import view_port_problem
+
+    problem = view_port_problem(*view_at)  # before the session starts the vehicle
+    if problem is not None:
+        return _fail(prog, problem)
     logs.configure(cfg.logging.level, cfg.logging.json_logs)
     freeze_startup_objects()
     host, port = view_at

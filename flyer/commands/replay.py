@@ -86,6 +86,12 @@ def cmd_replay_view(args: argparse.Namespace) -> int:
         where = exc.filename or args.flight_dir
         print(f"{prog}: {where}: cannot read ({exc.strerror or exc})", file=sys.stderr)
         return EXIT_USAGE
+    from flyer.commands.common import view_port_problem
+
+    problem = view_port_problem(host, port)  # before the URLs are printed
+    if problem is not None:
+        print(f"{prog}: {problem}", file=sys.stderr)
+        return EXIT_USAGE
     logs.configure("info", False)
     server = make_replay_server(timeline, cfg_data, host, port, course=course,
                                 title=str(args.flight_dir))

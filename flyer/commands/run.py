@@ -97,6 +97,13 @@ def cmd_run(args: argparse.Namespace) -> int:
         # its browser is on this machine too, and takes the cores from the tick
         flog.info("view on this machine: with its browser here too, --realtime keeps "
                   "the tick on time (docs/view.md)")
+    if view_at is not None:  # before the simulator starts and the flight folder is made
+        from flyer.commands.common import view_port_problem
+
+        problem = view_port_problem(*view_at)
+        if problem is not None:
+            print(f"flyer: {problem}", file=sys.stderr)
+            return EXIT_USAGE
     freeze_startup_objects()
 
     async def main() -> dict[str, Any]:

@@ -92,6 +92,7 @@ class FlightDigest:
     statustexts: list[str] = field(default_factory=list)
     event_kinds: Counter[str] = field(default_factory=Counter)
     clean_stop: bool | None = None
+    stop_error: str | None = None  # what ended it, when a task failed
     # tlog
     packets_in: int = 0
     packets_out: int = 0
@@ -139,6 +140,8 @@ class FlightDigest:
             self.controller_mode = mode if isinstance(mode, str) else None
         elif kind == "stop":
             self.clean_stop = bool(ev.get("clean"))
+            error = ev.get("error")
+            self.stop_error = str(error)[:500] if error is not None else None
 
     def _steering_intervals(self) -> list[tuple[float, float]] | None:
         if self._steer is None and self.phases:
@@ -362,7 +365,10 @@ def summarise_flight(folder: str | Path) -> dict[str, Any]:
                     tl_counters.bad_packets += 1
             digest.add_record(rec, msg)
     out = {"folder": str(folder), **digest.result()}
-    out["clean_exit"] = (folder / SUMMARY_FILE).is_file()
+    # a summary written, and no stop event that says a failure ended the flight (the
+    # daemon writes the summary on its way out either way)
+    out["clean_exit"] = (folder / SUMMARY_FILE).is_file() and digest.clean_stop is not False
+    out["stop_error"] = digest.stop_error
     out["files"] = {
         "tlog_bytes": tlog.stat().st_size if tlog.is_file() else None,
         "tlog_records": tl_counters.records,
@@ -384,7 +390,12 @@ def iter_summary_rows(s: dict[str, Any]) -> Iterable[tuple[str, str]]:
 
     rtt = s["latency"]["timesync_rtt_ms"]
     yield "folder", s["folder"]
-    yield "clean exit", "yes" if s["clean_exit"] else "no (no summary.json: killed or crashed)"
+    if s["clean_exit"]:
+        yield "clean exit", "yes"
+    elif s.get("stop_error"):
+        yield "clean exit", f"no (ended by an error: {s['stop_error']})"
+    else:
+        yield "clean exit", "no (no summary.json: killed or crashed)"
     yield "duration", num(s["duration_s"], " s")
     yield "controller mode", s["controller_mode"] or "-"
     yield "distance", num(s["distance_m"], " m")

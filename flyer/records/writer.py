@@ -174,11 +174,15 @@ class FlightRecorder:
         self._thread.start()
         return folder
 
-    def close(self, summary: dict[str, Any] | None = None) -> None:
-        """Flush, write summary.json (when given: a clean exit), close; bounded in time."""
+    def close(self, summary: dict[str, Any] | None = None, error: str | None = None) -> None:
+        """Flush, write summary.json (when given), close; bounded in time. A clean exit
+        has a summary and no `error` (what ended the flight when a task failed)."""
         if self._closing:
             return
-        self.event("stop", clean=summary is not None)
+        if error is None:
+            self.event("stop", clean=summary is not None)
+        else:
+            self.event("stop", clean=False, error=error[:500])
         self._summary = summary
         self._closing = True
         self._wake.set()

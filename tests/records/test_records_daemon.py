@@ -170,3 +170,38 @@ def test_sigkill_mid_flight_leaves_files_readable_to_its_last_second(tmp_path):
     s = summarise_flight(folder)
     assert s["clean_exit"] is False
     assert s["setpoints_sent"] > 30 and s["duration_s"] > 4
+
+
+async def test_a_flight_a_failing_task_ended_is_not_a_clean_exit(make_config, tmp_path):
+    """A task that fails ends the flight (here the view, on a port another socket holds):
+    the daemon still writes summary.json on its way out, and `flyer replay` called that
+    "clean exit yes" (issue 24, a 0.03 s flight). The stop event says what ended it."""
+    import asyncio
+    import socket
+
+    import pytest
+
+    from flyer.daemon import Daemon
+    from flyer.records.replay import iter_summary_rows
+    from flyer.view.live import attach_live_view
+    from flyer.view.server import ViewError
+
+    cfg = make_config(records={"root": str(tmp_path)}, logging={"level": "error"})
+    with socket.socket() as taken:
+        taken.bind(("127.0.0.1", 0))
+        taken.listen()
+        port = taken.getsockname()[1]
+        daemon = Daemon(cfg)
+        attach_live_view(daemon, "127.0.0.1", port)
+        with pytest.raises(ExceptionGroup) as failed:
+            await asyncio.wait_for(daemon.run(asyncio.Event(), 10.0), 30)
+    assert failed.group_contains(ViewError)
+    (folder,) = tmp_path.iterdir()
+    assert (folder / "summary.json").exists()  # written on the way out, as before
+    stop = [e for e in read_events(folder / "events.jsonl") if e["kind"] == "stop"]
+    assert len(stop) == 1 and stop[0]["clean"] is False
+    assert f"127.0.0.1:{port}: cannot listen" in stop[0]["error"]
+    s = summarise_flight(folder)
+    assert s["clean_exit"] is False
+    rows = dict(iter_summary_rows(s))
+    assert rows["clean exit"].startswith("no (ended by an error: --view 127.0.0.1:")

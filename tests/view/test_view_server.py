@@ -4,6 +4,7 @@ import asyncio
 import json
 import math
 import socket
+import struct
 from pathlib import Path
 
 import aiohttp
@@ -200,3 +201,43 @@ def test_a_view_on_this_machine_without_realtime_points_to_it_once(tmp_path, cap
     out, err = capsys.readouterr()
     assert code == 2  # the run stops at the view's listen
     assert (out + err).count("--realtime keeps the tick on time") == 1
+
+
+def test_run_checks_the_view_port_before_anything_starts(tmp_path, capsys):
+    """`flyer run --view` on a port in use: refused before the simulator starts and
+    before a flight folder is written (issue 24: it flew 0.03 s and left a folder)."""
+    root = tmp_path / "flights"
+    cfg = tmp_path / "sim.yaml"
+    cfg.write_text(f"vehicle: {{link: sim}}\nrecords: {{root: {str(root)!r}}}\n")
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        s.listen()
+        port = s.getsockname()[1]
+        code = main(["run", "--config", str(cfg), "--duration", "5", "--json-logs",
+                     "--view", f"127.0.0.1:{port}"])
+    _, err = capsys.readouterr()
+    assert code == 2
+    assert f"flyer: --view 127.0.0.1:{port}: cannot listen (Address already in use)" in err
+    assert not root.exists() or not any(root.iterdir())  # no flight folder
+    events = [json.loads(line)["event"] for line in err.splitlines() if line.startswith("{")]
+    assert "simulated vehicle" not in events and "connected" not in events, events
+
+
+def test_replay_view_checks_its_port_before_printing_the_urls(tmp_path, capsys):
+    """`flyer replay DIR --view` on a port in use: one line, no URLs nor "(Ctrl-C to
+    stop)" printed first (issue 24)."""
+    folder = tmp_path / "flight"
+    folder.mkdir()
+    vehicle = mav.MAVLink(None, srcSystem=1, srcComponent=1)
+    (folder / "flight.tlog").write_bytes(b"".join(
+        struct.pack(">Q", int((1.7e9 + t) * 1e6))
+        + vehicle.local_position_ned_encode(int(t * 1e3), t, 0, -30, 1, 0, 0).pack(vehicle)
+        for t in range(5)))
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        s.listen()
+        port = s.getsockname()[1]
+        code = main(["replay", str(folder), "--view", f"127.0.0.1:{port}"])
+    _, err = capsys.readouterr()
+    assert code == 2
+    assert err == f"flyer replay: --view 127.0.0.1:{port}: cannot listen (Address already in use)\n"
