@@ -58,7 +58,7 @@ class LinkLatency:
         self.loss = LossTracker(resync_s=resync_s)
         self.radio: RadioStatus | None = None
         self.radio_reports = 0
-        self.offset_s = math.nan  # vehicle clock minus ours, from the newest probe
+        self.offset_s = math.nan  # vehicle's boot clock minus our monotonic, newest probe
 
     # ------------------------------------------------------------------ feed
     def probe(self, now_ns: int) -> int:
@@ -117,7 +117,11 @@ class LinkLatency:
             "latency": {
                 "timesync": {"sent": ts.sent, "answered": ts.answered, "lost": ts.lost,
                              "unmatched": ts.unmatched, "rejected": ts.rejected},
-                "clock_offset_ms": (
+                # TIMESYNC's offset: the vehicle's clock, which counts from ITS boot, minus
+                # flyer's monotonic clock, which counts from this machine's boot. Not a
+                # latency, nor an error even with the simulator in the same process (it
+                # boots when the flight starts): only its drift over a flight means anything.
+                "vehicle_boot_clock_offset_ms": (
                     round(self.offset_s * 1e3, 3) if math.isfinite(self.offset_s) else None
                 ),
                 "links": {f"{s}:{c}": link.as_dict() for (s, c), link in self.loss.links.items()},

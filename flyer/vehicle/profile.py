@@ -18,6 +18,7 @@ from typing import Any
 import structlog
 
 from flyer.config import Config
+from flyer.logs import with_param_units
 from flyer.mapping.authority import (
     TurnAuthority,
     binding_lines,
@@ -259,10 +260,17 @@ class VehicleParams:
                 log.warning("the vehicle did not answer parameter reads: flying within the "
                             "config's own limits", asked=", ".join(missing))  # fmt: skip
         else:
+            # each in its key's SI unit, with the raw parameter in its own unit beside it
             log.info("vehicle limits", **{
-                name: d["source"] for name, d in limits_dict(limits).items()
+                name: f"{'none' if d['value'] is None else format(d['value'], 'g')} "
+                      f"({with_param_units(str(d['source']))})"
+                for name, d in limits_dict(limits).items()
             }, unanswered=", ".join(missing) or None)  # fmt: skip
         self._event("vehicle_limits", **limits_dict(limits))
-        for line in binding_lines(self.authority):
-            log.info(line)
+        lines = binding_lines(self.authority)
+        if lines:  # said once, as what it is: the mapping flies within the vehicle's limits
+            log.info("turn authority: the vehicle's limits bound the mapping, which flies "
+                     "within them (information, not a fault; docs/mapping.md): " + "; ".join(
+                         with_param_units(line.removeprefix("turn authority: "))
+                         for line in lines))
         self._event("turn_authority", **self.authority.as_dict())

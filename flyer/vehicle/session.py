@@ -401,7 +401,7 @@ class VehicleSession:
         self.north_m = self.east_m = math.nan
         self.position_t_s = -math.inf
         log.info("home" if first else "home moved", source=source,
-                 lat=round(lat_e7 * 1e-7, 7), lon=round(lon_e7 * 1e-7, 7))  # fmt: skip
+                 lat_deg=round(lat_e7 * 1e-7, 7), lon_deg=round(lon_e7 * 1e-7, 7))  # fmt: skip
         return None
 
     # ------------------------------------------------------------------ send

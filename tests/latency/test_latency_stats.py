@@ -228,3 +228,18 @@ def test_sweep_step_counts_loss_duplicates_reorders_and_corruption():
     assert r["loss_pct"] == 40.0
     assert r["rtt_ms"]["median"] == pytest.approx(7.0)
     assert r["rtt_ms"]["max"] == pytest.approx(8.5)
+
+
+def test_the_summary_names_the_clock_offset_for_what_it_is():
+    """TIMESYNC's offset is the vehicle's boot clock minus flyer's monotonic one: large
+    even with the simulator in the process (issue 24: `clock_offset_ms: -281220` read as
+    an error). Its key says which clocks."""
+    from flyer.latency.monitor import LinkLatency
+
+    link = LinkLatency()
+    ts1 = link.probe(300_000_000_000)  # this machine up 300 s
+    # the vehicle booted 281.22 s after it: its clock reads 18.7805 s mid-exchange
+    link.on_timesync_answer(18_780_500_000, ts1, 300_001_000_000)
+    latency = link.summary()["latency"]
+    assert "clock_offset_ms" not in latency
+    assert latency["vehicle_boot_clock_offset_ms"] == pytest.approx(-281_220.0, abs=0.01)

@@ -80,8 +80,14 @@ async def test_limits_read_from_the_vehicle_land_in_vehicle_limits(fly, make_con
     assert ta["speed_mps"] == 11.0 and ta["bank_bound_by"] == "WPNAV_ACCEL=250"
     lines = [e["event"] for e in logs if e["event"].startswith("turn authority:")]
     accel = [line for line in lines if "bound by WPNAV_ACCEL=250" in line]
-    assert len(accel) == 1 and "WPNAV_ACCEL >= 969 would lift it" in accel[0]
-    assert len([e for e in logs if e["event"] == "vehicle limits"]) == 1
+    assert len(accel) == 1 and "WPNAV_ACCEL >= 969 cm/s/s would lift it" in accel[0]
+    (said,) = [e for e in logs if e["event"] == "vehicle limits"]
+    # the value in its key's unit, the raw parameter in its own (issue 24: cm/s^2 under
+    # an m/s^2 key); the bounds said once, in one line, as information
+    assert said["max_accel_mps2"] == "2.5 (WPNAV_ACCEL=250 cm/s/s)"
+    assert said["max_speed_mps"] == "11 (WPNAV_SPEED=1100 cm/s)"
+    assert said["max_lean_rad"] == f"{round(math.radians(30), 4):g} (ANGLE_MAX=3000 cdeg)"
+    assert len(lines) == 1 and "information, not a fault" in lines[0]
     # and in the flight folder: the events log
     events = (flight.daemon.recorder.folder / "events.jsonl").read_text()
     assert '"vehicle_limits"' in events and '"WPNAV_SPEED=1100"' in events
