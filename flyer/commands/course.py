@@ -302,12 +302,21 @@ def cmd_course_live(args: argparse.Namespace, cfg: Any, course: Any) -> int:
 
     from flyer import logs
     from flyer.cli import install_signals, run_reporting_link_errors
-    from flyer.course.live import fly_live_course
+    from flyer.course.live import fly_live_course, paddles_device
     from flyer.daemon import freeze_startup_objects
     from flyer.link.mavlink import LinkError
     from flyer.view.server import ViewError, parse_view_address
 
     prog = "flyer course --pilot live"
+    paddles = cfg.inputs.paddles
+    if paddles.source in ("scripted", "none"):  # nobody's hands: not a live session
+        return _fail(prog, f"{args.config}: inputs.paddles.source is {paddles.source}: the "
+                     "simulator's scripted pilot would fly, not a person; use the rig's "
+                     "paddles (source serial or ascii) or a joystick (configs/rig.yaml)")
+    if paddles_device(paddles) == "sim":
+        print(f"{prog}: not live: {args.config} puts a fake device (sim) on the paddles, "
+              "the scripted pilot's hands; its session is recorded as input 'simulated'",
+              file=sys.stderr)
     try:
         view_at = parse_view_address(args.view)
     except ValueError as exc:

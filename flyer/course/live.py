@@ -30,8 +30,20 @@ SESSION_VERSION = 1
 PROGRESS_RESULTS = 200  # the view gets at most this many results (84 in the paper)
 
 
-def input_device(paddles_source: str) -> str:
-    """The paper's input device of a paddle source: Birdly's paddles, or the RC remote."""
+def paddles_device(paddles: Any) -> str:
+    """The device path of `inputs.paddles` for its source ('' for scripted, none)."""
+    if paddles.source in ("serial", "ascii"):
+        return str(paddles.serial.device)
+    if paddles.source == "joystick":
+        return str(paddles.joystick.device)
+    return ""
+
+
+def input_device(paddles_source: str, device: str = "") -> str:
+    """The paper's input device of a paddle source: Birdly's paddles, or the RC remote;
+    `simulated` for a fake device (`sim`: the scripted pilot's hands through it)."""
+    if device == "sim":
+        return "simulated"
     if paddles_source in ("serial", "ascii"):
         return "birdly"
     if paddles_source == "joystick":
@@ -116,13 +128,14 @@ def session_record(
     score: CourseScore, scorer: LiveScorer, *, subject: str, mapping: str,
     paddles_source: str, course: Course, course_path: str, config_path: str,
     speed_mps: float, rate_hz: float, started_unix_s: float, flight_dir: str | None,
-    stopped_by: str,
+    stopped_by: str, paddles_device: str = "",
 ) -> dict[str, Any]:
     """One session: the fields of a pilot of `flyer course --json`, and who flew how."""
     return {
         "kind": SESSION_KIND, "version": SESSION_VERSION,
         "subject": subject, "pilot": "live", "mapping": mapping,
-        "input": input_device(paddles_source), "paddles_source": paddles_source,
+        "input": input_device(paddles_source, paddles_device),
+        "paddles_source": paddles_source,
         "course": course_path, "course_seed": course.seed,
         "waypoint_count": len(course.waypoints), "course_length_m": round(course.length_m(), 1),
         "config": config_path, "speed_mps": speed_mps, "rate_hz": rate_hz,
@@ -219,5 +232,6 @@ async def fly_live_course(
         config_path=config_path, speed_mps=cfg.controller.speed_mps,
         rate_hz=cfg.vehicle.rate_hz, started_unix_s=started_unix_s,
         flight_dir=summary.get("flight_dir"), stopped_by=live.stopped_by,
+        paddles_device=paddles_device(cfg.inputs.paddles),
     )
     return record, summary

@@ -149,6 +149,7 @@ def test_live_scorer_gives_a_waypoint_up_after_its_timeout_and_flies_on():
 def test_input_device_names_the_papers_devices():
     assert input_device("serial") == input_device("ascii") == "birdly"
     assert input_device("joystick") == "rc"
+    assert input_device("serial", "sim") == input_device("joystick", "sim") == "simulated"
 
 
 def _session(subject, mapping, device, scores):
@@ -208,9 +209,29 @@ def test_live_course_with_a_view_port_in_use_is_one_line_exit_2(tmp_path, capsys
         course.write_text(yaml.safe_dump(COURSE))
         cfg = tmp_path / "rig.yaml"
         cfg.write_text(yaml.safe_dump({"records": {"enabled": False},
-                                       "logging": {"level": "error"}}))
+                                       "logging": {"level": "error"},
+                                       "inputs": {"paddles": {"source": "joystick"}}}))
         code = main(["course", "--pilot", "live", "--config", str(cfg), "--course",
                      str(course), "--view", f"127.0.0.1:{port}", "--max-time", "5"])
     _, err = capsys.readouterr()
     assert code == 2
     assert f"127.0.0.1:{port}: cannot listen" in err and "Traceback" not in err
+
+
+@pytest.mark.parametrize("source", ["scripted", "none"])
+def test_a_live_course_refuses_the_scripted_pilot_in_one_line(tmp_path, capsys, source):
+    """`flyer course --pilot live --config configs/sim.yaml` flew the scripted figure-8
+    pilot and called it live (issue 24): refused, one line, exit 2, before anything
+    starts."""
+    course = tmp_path / "c.yaml"
+    course.write_text(yaml.safe_dump(COURSE))
+    cfg = tmp_path / "sim.yaml"
+    cfg.write_text(yaml.safe_dump({"records": {"root": str(tmp_path / "flights")},
+                                   "inputs": {"paddles": {"source": source}}}))
+    code = main(["course", "--pilot", "live", "--config", str(cfg), "--course", str(course),
+                 "--max-time", "5"])
+    _, err = capsys.readouterr()
+    assert code == 2
+    assert err.count("\n") == 1 and f"inputs.paddles.source is {source}" in err
+    assert "scripted pilot would fly, not a person" in err
+    assert not (tmp_path / "flights").exists()

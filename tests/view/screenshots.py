@@ -86,7 +86,9 @@ def main() -> None:
             run.wait(10)
         course = Path(tmp) / "course.yaml"
         course.write_text(COURSE)
-        live = subprocess.Popen([*FLYER, "course", "--pilot", "live", "--config", sim,
+        # a live course needs hands: the fake Birdly's (the scripted pilot's, said as such)
+        devices = str(ROOT / "configs" / "sim-devices.yaml")
+        live = subprocess.Popen([*FLYER, "course", "--pilot", "live", "--config", devices,
                                  "--course", str(course), "--subject", "demo", "--view",
                                  f"127.0.0.1:{a.port}", "--json", str(Path(tmp) / "s.json")],
                                 cwd=tmp,
