@@ -1,7 +1,7 @@
 """`python -m benchmarks`: every measurement, a table on the terminal, a JSON file.
 
     python -m benchmarks              # the full run (about 22 minutes on 2 cores)
-    python -m benchmarks --quick      # about 6 minutes, fewer and shorter runs
+    python -m benchmarks --quick      # about 10 minutes (10 min 22 s on 2 cores), fewer, shorter
     python -m benchmarks --only view  # the view's cost alone (10 minutes; 5 with --quick)
     python -m benchmarks --smoke      # seconds: tiny sizes, so the runner cannot rot
 """
@@ -14,14 +14,16 @@ import json
 import math
 import sys
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, TypeVar
 
 from benchmarks import codec, compare, cpu_split, roundtrip, tick, view
 from benchmarks.machine import machine_info
 
 DEFAULT_OUT = Path(__file__).resolve().parent / "results.json"
+T = TypeVar("T")
 
 
 @dataclass(frozen=True, slots=True)
@@ -91,17 +93,79 @@ def _one(value: float | None) -> dict[str, Any]:
     return {"median": v, "min": v, "max": v, "runs": 1 if ok else 0}
 
 
+def _part(name: str, run: Callable[[], T], skipped: dict[str, str], log: Any) -> T | None:
+    """`run()`, or None when that part cannot run here (no browser, a tool missing, a run
+    that does not start): said on the terminal and in the JSON's `skipped`, and the rest
+    of the bench goes on, its figures written."""
+    try:
+        return run()
+    except Exception as exc:  # any part's failure: the bench's other figures still count
+        reason = " ".join(f"{type(exc).__name__}: {exc}".split())[:600]
+        skipped[name] = reason
+        log(f"{name}: skipped, it could not run: {reason}")
+        return None
+
+
 def collect_view(sizes: Sizes, log: Any) -> dict[str, Any]:
     """`--only view`: the view's figures alone (about 3 minutes at --quick)."""
-    vw = view.measure(sizes.view_rounds, sizes.view_windows, sizes.view_window_s,
-                      sizes.wait_steer, sizes.view_browser, log)
-    return {"figures": vw["figures"], "details": {"view": vw["details"]},
+    skipped: dict[str, str] = {}
+    vw = _part("view", lambda: view.measure(sizes.view_rounds, sizes.view_windows,
+                                            sizes.view_window_s, sizes.wait_steer,
+                                            sizes.view_browser, log), skipped, log)
+    return {"figures": vw["figures"] if vw else {},
+            "details": {"view": vw["details"]} if vw else {}, "skipped": skipped,
             "mavproxy": {"available": False, "version": None, "reason": "--only view"}}
 
 
 def collect(sizes: Sizes, use_mavproxy: bool, log: Any) -> dict[str, Any]:
     figures: dict[str, Any] = {}
     details: dict[str, Any] = {}
+    skipped: dict[str, str] = {}
+    _part("tick", lambda: _tick_parts(sizes, figures, details, log), skipped, log)
+    log(f"baseline against the new path at 30 Hz: {len(compare.SETUPS)} setups x "
+        f"{sizes.compare_rounds} rounds x {sizes.compare_windows} x {sizes.compare_window_s:g} s")
+    cmp = _part("compare", lambda: compare.measure(
+        sizes.compare_rounds, sizes.compare_windows, sizes.compare_window_s, sizes.wait_steer,
+        log), skipped, log)  # fmt: skip
+    if cmp is not None:
+        figures.update(cmp["figures"])
+        details["compare"] = {k: v for k, v in cmp.items() if k != "figures"}
+    log(f"CPU by stage, baseline and new: {sizes.split_rounds} x {sizes.split_window_s:g} s")
+    split = _part("cpu_split", lambda: cpu_split.measure(sizes.split_rounds,
+                                                         sizes.split_window_s, log),
+                  skipped, log)  # fmt: skip
+    if split is not None:
+        figures.update(split["figures"])
+        details["cpu_split"] = {k: v for k, v in split.items() if k != "figures"}
+    if sizes.view_rounds:
+        vw = _part("view", lambda: view.measure(sizes.view_rounds, sizes.view_windows,
+                                                sizes.view_window_s, sizes.wait_steer,
+                                                sizes.view_browser, log), skipped, log)
+        if vw is not None:
+            figures.update(vw["figures"])
+            details["view"] = vw["details"]
+    log("round trip: floor, flyer, MAVProxy ...")
+    rt = _part("roundtrip", lambda: roundtrip.measure(sizes.rt_rounds, sizes.rt_b2b,
+                                                      sizes.rt_paced,
+                                                      use_mavproxy=use_mavproxy),
+               skipped, log)  # fmt: skip
+    mavproxy: dict[str, Any] = {"available": False, "version": None,
+                                "reason": "the round trip part did not run"}
+    if rt is not None:
+        figures.update(rt["figures"])
+        details["roundtrip"] = {k: v for k, v in rt.items() if k != "figures"}
+        mavproxy = rt["mavproxy"]
+    log("codec throughput ...")
+    cd = _part("codec", lambda: codec.measure(sizes.codec_rounds, sizes.codec_n), skipped, log)
+    if cd is not None:
+        figures.update(cd["figures"])
+        details["codec"] = {"messages_per_round": cd["messages_per_round"]}
+    return {"figures": figures, "details": details, "mavproxy": mavproxy, "skipped": skipped}
+
+
+def _tick_parts(sizes: Sizes, figures: dict[str, Any], details: dict[str, Any],
+                log: Any) -> bool:  # fmt: skip
+    """The tick at 30 and 250 Hz, the compute figures and the headroom (which needs them)."""
     known: dict[float, dict[str, Any]] = {}
     for rate in (30.0, 250.0):
         log(f"tick at {rate:g} Hz: {sizes.tick_windows} x {sizes.tick_window_s:g} s ...")
@@ -124,31 +188,7 @@ def collect(sizes: Sizes, use_mavproxy: bool, log: Any) -> dict[str, Any]:
                          sizes.headroom_window_s, sizes.wait_steer)  # fmt: skip
     figures["headroom_max_rate_hz"] = _one(head["max_rate_hz"])
     details["headroom"] = head
-    log(f"baseline against the new path at 30 Hz: {len(compare.SETUPS)} setups x "
-        f"{sizes.compare_rounds} rounds x {sizes.compare_windows} x {sizes.compare_window_s:g} s")
-    cmp = compare.measure(sizes.compare_rounds, sizes.compare_windows, sizes.compare_window_s,
-                          sizes.wait_steer, log)  # fmt: skip
-    figures.update(cmp["figures"])
-    details["compare"] = {k: v for k, v in cmp.items() if k != "figures"}
-    log(f"CPU by stage, baseline and new: {sizes.split_rounds} x {sizes.split_window_s:g} s")
-    split = cpu_split.measure(sizes.split_rounds, sizes.split_window_s, log)
-    figures.update(split["figures"])
-    details["cpu_split"] = {k: v for k, v in split.items() if k != "figures"}
-    if sizes.view_rounds:
-        vw = view.measure(sizes.view_rounds, sizes.view_windows, sizes.view_window_s,
-                          sizes.wait_steer, sizes.view_browser, log)
-        figures.update(vw["figures"])
-        details["view"] = vw["details"]
-    log("round trip: floor, flyer, MAVProxy ...")
-    rt = roundtrip.measure(sizes.rt_rounds, sizes.rt_b2b, sizes.rt_paced,
-                           use_mavproxy=use_mavproxy)  # fmt: skip
-    figures.update(rt["figures"])
-    details["roundtrip"] = {k: v for k, v in rt.items() if k != "figures"}
-    log("codec throughput ...")
-    cd = codec.measure(sizes.codec_rounds, sizes.codec_n)
-    figures.update(cd["figures"])
-    details["codec"] = {"messages_per_round": cd["messages_per_round"]}
-    return {"figures": figures, "details": details, "mavproxy": rt["mavproxy"]}
+    return True
 
 
 def verdicts(figures: dict[str, Any]) -> dict[str, Any]:
@@ -183,6 +223,9 @@ def table(result: dict[str, Any]) -> str:
         f"flyer bench ({result['mode']}), {result['started']}: {m['cores']} cores, "
         f"{m['cpu_model']}, Python {m['python']}, load {m['load_avg_at_start']}",
         f"MAVProxy: {mp['version'] if mp['available'] else 'unavailable: ' + str(mp['reason'])}",
+        *(f"skipped: {name}: {why}" for name, why in (result.get("skipped") or {}).items()),
+        *([f"skipped: view's browser conditions: {b}"]
+          if (b := (result["details"].get("view") or {}).get("browser_skipped")) else []),
         "",
         f"{'figure':46} {'median':>12} {'spread (min..max)':>24} {'runs':>4}  target",
     ]
@@ -202,7 +245,7 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="python -m benchmarks", description=__doc__,
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
     mode = ap.add_mutually_exclusive_group()
-    mode.add_argument("--quick", action="store_true", help="shorter runs (about 2 minutes)")
+    mode.add_argument("--quick", action="store_true", help="shorter runs (about 11 minutes)")
     mode.add_argument("--smoke", action="store_true", help="tiny sizes, seconds (the tests)")
     ap.add_argument("--out", type=Path, default=DEFAULT_OUT, help=f"JSON file ({DEFAULT_OUT})")
     ap.add_argument("--no-mavproxy", action="store_true", help="skip the MAVProxy path")

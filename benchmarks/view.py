@@ -19,10 +19,11 @@ count over whole seconds equals rate x seconds) and the frames the pages got and
 
 from __future__ import annotations
 
+import importlib.util
 import shutil
 from typing import Any
 
-from benchmarks.rig import run_flyer
+from benchmarks.rig import RUN_FAILED, run_flyer
 from benchmarks.stats import pct, runs
 from benchmarks.tick import summarise
 
@@ -46,25 +47,55 @@ def _one(kind: str, clients: int, nice: int, realtime: bool, windows: int, windo
     return fig
 
 
+def browser_unavailable() -> str | None:
+    """Why the real pages cannot run here (the pages' process needs Debian's chromium and
+    playwright to drive it), or None."""
+    if shutil.which("chromium") is None:
+        return "no chromium on PATH (Debian: apt-get install chromium)"
+    if importlib.util.find_spec("playwright") is None:
+        return "playwright is not installed in this venv (pip install -e '.[test]')"
+    return None
+
+
+BROWSER_CONDITIONS = ("pages3", "pages3_niced", "none_rt", "pages3_rt")
+
+
 def measure(rounds: int, windows: int, window_s: float, wait_steer: bool,
             browser: bool, log: Any) -> dict[str, Any]:  # fmt: skip
+    """The figures of every condition that ran. The browser's conditions are skipped, and
+    said so (`details.browser_skipped`), where the browser cannot run; the rest goes on."""
     # (name, client kind, clients, the browser's nice, flyer --realtime, the condition
     # its ratio is taken against)
     conditions = [("none", "ws", 0, 0, False, ""), ("ws3", "ws", 3, 0, False, "none")]
-    if browser and shutil.which("chromium"):
+    skipped = browser_unavailable() if browser else None  # None: ran, or not asked
+    if skipped is None:
         conditions += [("pages3", "chromium", 3, 0, False, "none"),
                        ("pages3_niced", "chromium", 3, 19, False, "none"),
                        ("none_rt", "ws", 0, 0, True, ""),
                        ("pages3_rt", "chromium", 3, 0, True, "none_rt")]  # fmt: skip
+    elif browser:
+        log(f"view: the browser's conditions are skipped: {skipped}")
     per: dict[str, list[dict[str, Any]]] = {c[0]: [] for c in conditions}
     against = {c[0]: c[5] for c in conditions}
     for r in range(rounds):
         for name, kind, n, nice, rt, _against in conditions:
+            if name not in per:  # dropped in an earlier round
+                continue
             log(f"view: {name}, round {r + 1}/{rounds} ...")
-            per[name].append(_one(kind, n, nice, rt, windows, window_s, wait_steer))
+            try:
+                per[name].append(_one(kind, n, nice, rt, windows, window_s, wait_steer))
+            except RUN_FAILED as exc:
+                if kind != "chromium":
+                    raise  # flyer itself did not run: the part fails, run.py says so
+                # the pages did not start (a browser that cannot run here): the browser's
+                # conditions go, the rest of the view's figures stay
+                skipped = f"the pages did not start ({exc})"
+                log(f"view: the browser's conditions are skipped: {skipped}")
+                for gone in BROWSER_CONDITIONS:
+                    per.pop(gone, None)
     figures: dict[str, Any] = {}
-    details: dict[str, Any] = {"conditions": [c[0] for c in conditions],
-                               "browser": "pages3" in per,
+    details: dict[str, Any] = {"conditions": list(per), "browser": "pages3" in per,
+                               "browser_skipped": None if "pages3" in per else skipped,
                                "realtime_granted": [f.get("realtime") for f in
                                                     per.get("none_rt", [])]}  # fmt: skip
     for name, figs in per.items():
