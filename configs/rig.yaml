@@ -3,8 +3,8 @@
 # the embedded simulator (the paper's subjects flew the course in simulation). For the
 # real drone take configs/field.yaml's vehicle: section.
 #   flyer check-config configs/rig.yaml
-#   flyer calibrate paddles --config configs/rig.yaml --write my-rig.yaml
-#   flyer course --pilot live --config my-rig.yaml --course course.yaml --subject S01
+#   flyer calibrate paddles --config my-rig.yaml --write calibrated.yaml
+#   flyer course --pilot live --config calibrated.yaml --course course.yaml --subject S01
 #
 # Point it at YOUR ports: each device below is named by a stable /dev/serial/by-id/ path
 # (the USB adapter's serial number: it does not move when cables are plugged in another
