@@ -142,8 +142,9 @@ def test_hostile_vehicle_cannot_make_flyer_send_nonsense(tmp_path):
     failed = [e for e in events if e.get("event") == "message handler failed"]
     assert not failed, failed[:3]
     # it ended by itself through the stop's path: the zero-velocity setpoints last (what the
-    # vehicle got), the summary written, the last log line its "stopped"
-    assert events and events[-1].get("event") == "stopped", events[-3:]
+    # vehicle got), the summary written, the last log lines its "stopped" and the closing
+    # summary line (a JSON line too with --json-logs)
+    assert [e.get("event") for e in events[-2:]] == ["stopped", "flight summary"], events[-3:]
     last = [r.msg for r in peer.setpoints()[-STOP_SETPOINTS:]]
     assert len(last) == STOP_SETPOINTS
     assert all(m.vx == m.vy == m.vz == m.yaw_rate == 0.0 for m in last), last
