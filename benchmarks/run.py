@@ -245,7 +245,7 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="python -m benchmarks", description=__doc__,
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
     mode = ap.add_mutually_exclusive_group()
-    mode.add_argument("--quick", action="store_true", help="shorter runs (about 11 minutes)")
+    mode.add_argument("--quick", action="store_true", help="shorter runs (about 10 minutes)")
     mode.add_argument("--smoke", action="store_true", help="tiny sizes, seconds (the tests)")
     ap.add_argument("--out", type=Path, default=DEFAULT_OUT, help=f"JSON file ({DEFAULT_OUT})")
     ap.add_argument("--no-mavproxy", action="store_true", help="skip the MAVProxy path")
