@@ -66,7 +66,11 @@ async def test_each_output_goes_when_its_input_arrives(fly, make_config):
 
     d.paddles.listener = paddles
     await flight.until(lambda: d.phase == Phase.STEER, 20, "steering")
-    await flight.until(lambda: sum(r.phase == Phase.STEER for r in steps) > 150, 30, "5 s")
+    await flight.until(lambda: any(r.phase == Phase.STEER for r in steps), 5, "a step")
+    steer_s = min(r.t_s for r in steps if r.phase == Phase.STEER)
+    # enough of the pilot's changes of the hands while steering, however long they take
+    await flight.until(lambda: sum(r.phase == Phase.STEER for r in steps) > 150
+                       and sum(t > steer_s for t in changes) > 60, 60, "60 changes")  # fmt: skip
     summary = await flight.finish()
     steer = [r for r in steps if r.phase == Phase.STEER]
 
@@ -78,7 +82,7 @@ async def test_each_output_goes_when_its_input_arrives(fly, make_config):
         first_use.setdefault(sample_t_s, sent_s)
     by_time = {r.t_s: r for r in steer}
     firsts = [by_time[s] for t, s in first_use.items() if s in by_time and t in changes]
-    assert len(firsts) > 50
+    assert len(firsts) > 30  # of the 60: some were replaced by a newer change in one read
     assert all(r.on_arrival and r.changed for r in firsts), [
         r for r in firsts if not r.on_arrival][:3]  # fmt: skip
     assert all(r.sample_t_s <= r.t_s for r in firsts)
