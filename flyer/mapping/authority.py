@@ -5,7 +5,9 @@ Appendix A is a coordinated turn: at bank phi and speed v its yaw rate is g tan(
 length v_h rotating at r needs a lateral acceleration v_h * r <= v * g tan(phi) / v =
 g tan(phi). A vehicle that cannot give it (ArduCopter's GUIDED velocity control caps the
 horizontal acceleration at WPNAV_ACCEL and the lean at ANGLE_MAX) falls behind the rotating
-setpoint and brakes. So the bank is bounded by
+setpoint and brakes; PX4's offboard velocity control has no acceleration limit of its own
+but its tilt (MPC_TILTMAX_AIR) and the thrust above hover (MPC_THR_MAX over MPC_THR_HOVER,
+flyer.vehicle.limits). So the bank is bounded by
 
     g tan(phi) <= ACCEL_SHARE * accel_max                 (the acceleration limit)
     g tan(phi) <= ACCEL_SHARE * g tan(lean_max)           (the lean limit)
@@ -141,7 +143,11 @@ def _ceil_in(knob_value: float) -> str:
 
 def _lift(limit: Limit, needed_si: float) -> str:
     knob = limit.knob or limit.source
-    return f"{knob} >= {_ceil_in(needed_si * limit.per_si)}"
+    # PX4's thrust-derived acceleration (flyer.vehicle.limits.ThrustAccelLimit) is not
+    # linear in its knob
+    to_knob = getattr(limit, "knob_value", None)
+    value = to_knob(needed_si) if to_knob is not None else needed_si * limit.per_si
+    return f"{knob} >= {_ceil_in(value)}"
 
 
 def turn_authority(

@@ -17,7 +17,7 @@ from flyer.mapping.authority import binding_lines, vehicle_authority
 from flyer.preflight.observation import DeviceSeen, Observation
 from flyer.preflight.result import FAIL, PASS, WARN, Check, worst
 from flyer.vehicle.diagnosis import ignored_cause, signing_verdict
-from flyer.vehicle.limits import limit_params
+from flyer.vehicle.limits import limit_names
 from flyer.vehicle.modes import COPTER_GUIDED, copter_mode_name, switch_position
 
 LOSS_WARN_PCT = 5.0  # above this the link is poor before the flight even starts
@@ -53,7 +53,7 @@ def param_names(cfg: Config) -> list[str]:
     """Every parameter preflight reads: the limits, the backstop, the profile."""
     a = cfg.vehicle.autopilot
     backstop = PX4_BACKSTOP if a == "px4" else ARDUPILOT_BACKSTOP
-    limits = [p for p, _ in limit_params(a).values()]
+    limits = limit_names(a)
     return list(dict.fromkeys([*limits, *backstop, *cfg.vehicle.params]))
 
 
@@ -541,7 +541,7 @@ def check_envelope(cfg: Config, obs: Observation) -> Check:
             f"(of {c.max_bank_deg:g})")
     notes = tuple(binding_lines(auth))
     details = auth.as_dict()
-    if len(missing) == len(limit_params(cfg.vehicle.autopilot)):
+    if len(missing) >= len(limit_names(cfg.vehicle.autopilot)):
         return Check("envelope", WARN, base + "; the vehicle's limits are unknown (no "
                      "parameter answered): flyer flies within the config's own", notes, details)
     if bank < BANK_WARN_SHARE * c.max_bank_deg or auth.speed_mps < c.speed_mps - 1e-6:

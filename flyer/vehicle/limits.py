@@ -5,22 +5,34 @@ ArduCopter's GUIDED velocity control takes its limits from the waypoint navigato
 wp_nav->get_wp_acceleration_cmss())`, and the vertical ones from WPNAV_SPEED_UP/DN);
 AC_PosControl limits the acceleration further to g tan(ANGLE_MAX); AC_AttitudeControl
 slews the yaw target at ATC_SLEW_YAW; GUID_TIMEOUT stops a vehicle whose setpoints stop.
-PX4's multicopter position controller: MPC_XY_VEL_MAX, MPC_ACC_HOR_MAX, MPC_TILTMAX_AIR,
-MPC_Z_VEL_MAX_UP/DN; an offboard yaw-rate setpoint is limited by MC_YAWRATE_MAX
-(mc_att_control_main.cpp `setRateLimit`; MPC_YAWRAUTO_MAX is for the auto modes, GotoControl
-and the flight tasks), and COM_OF_LOSS_T is its setpoint timeout.
+PX4 (v1.15), as it applies them in offboard: the trajectory_setpoint of an offboard
+velocity goes straight into PositionControl (src/modules/mc_pos_control/
+MulticopterPositionControl.cpp: `setVelocityLimits(MPC_XY_VEL_MAX, MPC_Z_VEL_MAX_UP,
+MPC_Z_VEL_MAX_DN)` (offboard overrides the flight task's constraints with them),
+`setTiltLimit(MPC_TILTMAX_AIR)` once flying, `setThrustLimits(MPC_THR_MIN, MPC_THR_MAX)`,
+hover thrust MPC_THR_HOVER). PositionControl/PositionControl.cpp `_accelerationControl()`
+tilts the thrust towards the acceleration asked, limited to the tilt (`limitTilt`), keeping
+the vertical thrust at the hover thrust; `_velocityControl()` then prioritises the
+vertical thrust and leaves the horizontal sqrt(MPC_THR_MAX^2 - thrust_z^2): in level flight
+(thrust_z = MPC_THR_HOVER) a horizontal acceleration of
+g sqrt(MPC_THR_MAX^2 - MPC_THR_HOVER^2) / MPC_THR_HOVER. That is `max_accel_mps2` for PX4;
+MPC_ACC_HOR_MAX is not read: it shapes only the flight tasks and GotoControl (the auto and
+manual modes), never an offboard setpoint. An offboard yaw-rate setpoint is limited by
+MC_YAWRATE_MAX (mc_att_control_main.cpp `setRateLimit`; MPC_YAWRAUTO_MAX is for the auto
+modes), and COM_OF_LOSS_T is its setpoint timeout.
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import fields
+from dataclasses import dataclass, fields
 
 from flyer.config import Config
 from flyer.messages import Limit, VehicleLimits
 
 CDEG_PER_RAD = 100.0 * 180.0 / math.pi
 DEG_PER_RAD = 180.0 / math.pi
+G_MPS2 = 9.81  # flyer.mapping.authority.G_MPS2: the bounds compare in tan(bank) = a / g
 
 # VehicleLimits field -> (parameter, its units per SI unit)
 ARDUPILOT: dict[str, tuple[str, float]] = {
@@ -33,9 +45,10 @@ ARDUPILOT: dict[str, tuple[str, float]] = {
     "setpoint_timeout_s": ("GUID_TIMEOUT", 1.0),  # s
     "max_jerk_mps3": ("PSC_JERK_XY", 1.0),  # m/s^3 (AC_PosControl's shaping)
 }
+# (max_accel_mps2 is PX4_THRUST's, derived from two parameters; PX4 has no jerk limit in
+# offboard: PositionControl takes the velocity setpoint as it comes)
 PX4: dict[str, tuple[str, float]] = {
     "max_speed_mps": ("MPC_XY_VEL_MAX", 1.0),  # m/s
-    "max_accel_mps2": ("MPC_ACC_HOR_MAX", 1.0),  # m/s^2
     "max_lean_rad": ("MPC_TILTMAX_AIR", DEG_PER_RAD),  # deg
     "max_climb_mps": ("MPC_Z_VEL_MAX_UP", 1.0),  # m/s
     "max_descent_mps": ("MPC_Z_VEL_MAX_DN", 1.0),  # m/s
@@ -43,11 +56,49 @@ PX4: dict[str, tuple[str, float]] = {
     "setpoint_timeout_s": ("COM_OF_LOSS_T", 1.0),  # s
 }
 
+PX4_THRUST = ("MPC_THR_MAX", "MPC_THR_HOVER")  # normalised thrust, 0..1
+
 FIELDS = tuple(f.name for f in fields(VehicleLimits))
 
 
 def limit_params(autopilot: str) -> dict[str, tuple[str, float]]:
+    """The limits one parameter holds each (field -> parameter, its units per SI unit)."""
     return PX4 if autopilot == "px4" else ARDUPILOT
+
+
+def limit_names(autopilot: str) -> list[str]:
+    """Every parameter the limits are read from (PX4's thrust pair included)."""
+    names = [p for p, _ in limit_params(autopilot).values()]
+    return [*names, *PX4_THRUST] if autopilot == "px4" else names
+
+
+@dataclass(frozen=True, slots=True)
+class ThrustAccelLimit(Limit):
+    """PX4's horizontal acceleration in level flight from its thrust headroom: the knob
+    MPC_THR_MAX relates to it as MPC_THR_HOVER * sqrt(1 + (a / g)^2), not linearly."""
+
+    hover: float = 0.5  # MPC_THR_HOVER
+
+    def knob_value(self, accel_mps2: float) -> float:
+        return self.hover * math.hypot(1.0, accel_mps2 / G_MPS2)
+
+
+def px4_thrust_accel(values: dict[str, float]) -> tuple[Limit | None, list[str]]:
+    """The horizontal acceleration PX4's PositionControl leaves in level flight:
+    g sqrt(MPC_THR_MAX^2 - MPC_THR_HOVER^2) / MPC_THR_HOVER (PositionControl.cpp
+    `_velocityControl`, the vertical thrust held at hover first). None and the names
+    when either is unanswered or not a thrust (0 < hover, max <= 1)."""
+    t_max, hover = values.get("MPC_THR_MAX"), values.get("MPC_THR_HOVER")
+    bad = [f"{n}={v:g}" if v is not None else n
+           for n, v in (("MPC_THR_MAX", t_max), ("MPC_THR_HOVER", hover))
+           if v is None or not (math.isfinite(v) and 0.0 < v <= 1.0)]  # fmt: skip
+    if bad or t_max is None or hover is None:
+        return None, bad
+    # PX4 constrains the hover thrust to [MPC_THR_MIN, MPC_THR_MAX] (parameters_update):
+    # a hover at the maximum leaves no horizontal thrust at all
+    ratio = math.sqrt(max(0.0, t_max * t_max - hover * hover)) / min(hover, t_max)
+    source = f"MPC_THR_MAX={t_max:g} with MPC_THR_HOVER={hover:g}"
+    return ThrustAccelLimit(G_MPS2 * ratio, source, "MPC_THR_MAX", 1.0, hover), []
 
 
 def config_limits(cfg: Config) -> VehicleLimits:
@@ -92,6 +143,10 @@ def vehicle_limits(
             out[name] = getattr(fallback, name)
             continue
         out[name] = Limit(raw / per_si, f"{param}={raw:g}", param, per_si)
+    if autopilot == "px4":
+        thrust, bad = px4_thrust_accel(values)
+        out["max_accel_mps2"] = thrust if thrust is not None else fallback.max_accel_mps2
+        missing.extend(bad)
     return VehicleLimits(**out), missing
 
 

@@ -25,7 +25,7 @@ from flyer.mapping.authority import (
     vehicle_authority,
 )
 from flyer.messages import VehicleLimits
-from flyer.vehicle.limits import config_limits, limit_params, limits_dict
+from flyer.vehicle.limits import config_limits, limit_names, limits_dict
 from flyer.vehicle.params import ParamClient, ParamValue, SetOutcome, SetResult, same_value
 from flyer.vehicle.session import VehicleSession
 
@@ -191,8 +191,8 @@ class VehicleParams:
             self._on_event(kind, **fields)
 
     async def _apply(self, *, first: bool) -> bool:
-        limit_names = [p for p, _ in limit_params(self.cfg.vehicle.autopilot).values()]
-        names = list(dict.fromkeys([*limit_names, *self.profile]))
+        limit_reads = limit_names(self.cfg.vehicle.autopilot)
+        names = list(dict.fromkeys([*limit_reads, *self.profile]))
         # a limit that is not in the profile gets its 3 tries only: one the vehicle lacks
         # (or loses on a bad link) falls back to the config's, it does not hold the flight
         answers = await asyncio.gather(*(
@@ -230,7 +230,7 @@ class VehicleParams:
         # the limits: what the vehicle holds now (a verified echo is what it holds)
         values = {n: a.value for n, a in seen.items()}
         values.update({r.name: r.value for r in results if r.outcome == SetOutcome.OK})
-        self._take_limits(values, any(n in seen for n in limit_names))
+        self._take_limits(values, any(n in seen for n in limit_reads))
         if not problems and self.profile:
             log.info("parameter profile set and verified",
                      values=", ".join(f"{n}={v:g}" for n, v in self.profile.items()),

@@ -170,5 +170,54 @@ def test_vehicle_authority_is_the_controller_within_the_lower_of_both(make_confi
                                              math.radians(c.max_bank_deg),
                                              math.radians(c.max_pitch_deg))  # fmt: skip
     assert stock.authority.bound("bank").by == "WPNAV_ACCEL"
-    px4 = au.vehicle_authority(cfg, {"MPC_ACC_HOR_MAX": 3.0}, "px4")
-    assert px4.vehicle.max_accel_mps2.source == "MPC_ACC_HOR_MAX=3"
+    px4 = au.vehicle_authority(cfg, {"MPC_THR_MAX": 1.0, "MPC_THR_HOVER": 0.5}, "px4")
+    assert px4.vehicle.max_accel_mps2.source == "MPC_THR_MAX=1 with MPC_THR_HOVER=0.5"
+
+
+# PX4 v1.15's defaults (src/modules/mc_pos_control/*_params.c, mc_att_control, commander),
+# MPC_ACC_HOR_MAX among them: PX4 has it, flyer must not take it as the offboard bound
+PX4_DEFAULTS = {"MPC_XY_VEL_MAX": 12.0, "MPC_ACC_HOR_MAX": 5.0, "MPC_TILTMAX_AIR": 45.0,
+                "MPC_Z_VEL_MAX_UP": 3.0, "MPC_Z_VEL_MAX_DN": 1.5, "MC_YAWRATE_MAX": 200.0,
+                "COM_OF_LOSS_T": 1.0, "MPC_THR_MAX": 1.0, "MPC_THR_HOVER": 0.5}
+
+
+def test_px4_turn_is_bound_by_its_tilt_not_by_mpc_acc_hor_max(make_config):
+    """In offboard PX4's PositionControl bounds the acceleration by MPC_TILTMAX_AIR (and
+    the thrust), never by MPC_ACC_HOR_MAX: at a tilt of 35 deg the bank is
+    atan(0.85 tan 35) = 30.8 deg; taking MPC_ACC_HOR_MAX=5 as the bound gives 23.4."""
+    cfg = make_config(controller={"max_bank_deg": 40.0})
+    flown = au.vehicle_authority(cfg, {**PX4_DEFAULTS, "MPC_TILTMAX_AIR": 35.0}, "px4")
+    bank = flown.authority.bound("bank")
+    assert bank.source == "MPC_TILTMAX_AIR=35"
+    assert math.degrees(flown.authority.max_bank_rad) == pytest.approx(
+        math.degrees(math.atan(0.85 * math.tan(math.radians(35.0)))), abs=1e-9)
+    assert math.degrees(flown.authority.max_bank_rad) > 30.0  # MPC_ACC_HOR_MAX's: 23.4
+    assert not any("MPC_ACC_HOR_MAX" in line for line in binding_lines(flown.authority))
+    # at the defaults (45 deg, thrust 1.0 over 0.5) nothing of PX4's binds the 40 deg:
+    # 0.85 tan 45 = tan 40.4 deg (the SITL flight of issue 23 got 23.4 from MPC_ACC_HOR_MAX)
+    stock = au.vehicle_authority(cfg, PX4_DEFAULTS, "px4")
+    assert stock.authority.max_bank_rad == pytest.approx(math.radians(40.0))
+    assert stock.authority.bound("bank").source == "config controller.max_bank_deg=40"
+
+
+def test_px4_thrust_headroom_bounds_the_turn_and_names_mpc_thr_max(make_config):
+    """MPC_THR_MAX 0.6 over a hover of 0.5 leaves g sqrt(0.36 - 0.25) / 0.5 = 6.5 m/s^2
+    of horizontal acceleration in level flight (PositionControl `_velocityControl`): the
+    bank is atan(0.85 x 0.663) = 29.4 deg, and the lift is in MPC_THR_MAX's own units."""
+    cfg = make_config(controller={"max_bank_deg": 40.0})
+    flown = au.vehicle_authority(cfg, {**PX4_DEFAULTS, "MPC_THR_MAX": 0.6}, "px4")
+    ratio = math.sqrt(0.6**2 - 0.5**2) / 0.5
+    assert flown.vehicle.max_accel_mps2.value == pytest.approx(9.81 * ratio)
+    assert flown.authority.max_bank_rad == pytest.approx(math.atan(0.85 * ratio))
+    bank = flown.authority.bound("bank")
+    assert bank.source == "MPC_THR_MAX=0.6 with MPC_THR_HOVER=0.5"
+    # tan 40 / 0.85 of horizontal over hover: MPC_THR_MAX >= 0.5 sqrt(1 + 0.987^2) = 0.703
+    assert bank.lift == "MPC_THR_MAX >= 0.703"
+    lifted = au.vehicle_authority(cfg, {**PX4_DEFAULTS, "MPC_THR_MAX": 0.703}, "px4")
+    assert lifted.authority.max_bank_rad == pytest.approx(math.radians(40.0))
+    # a hover at the maximum leaves nothing horizontal: no turn at all, never a stall
+    flat = au.vehicle_authority(cfg, {**PX4_DEFAULTS, "MPC_THR_HOVER": 1.0}, "px4")
+    assert flat.authority.max_bank_rad == 0.0
+    # unanswered: the config's (no acceleration bound), and said as missing
+    half = {k: v for k, v in PX4_DEFAULTS.items() if k != "MPC_THR_HOVER"}
+    assert "MPC_THR_HOVER" in au.vehicle_authority(cfg, half, "px4").missing

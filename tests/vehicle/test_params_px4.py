@@ -26,6 +26,8 @@ PX4_PARAMS = {
     "MPC_Z_VEL_MAX_DN": (1.5, REAL32),
     "MC_YAWRATE_MAX": (200.0, REAL32),
     "COM_OF_LOSS_T": (1.0, REAL32),
+    "MPC_THR_MAX": (1.0, REAL32),
+    "MPC_THR_HOVER": (0.5, REAL32),
     "COM_RCL_EXCEPT": (0, INT32),
 }
 
@@ -88,8 +90,8 @@ async def test_px4_names_bytewise_integers_and_its_limits():
     px4.heartbeat()
     try:
         assert await asyncio.wait_for(params.apply_profile(), 10)
-        # PX4's names only, never ArduPilot's
-        assert set(px4.asked) == set(PX4_PARAMS)
+        # PX4's names only, never ArduPilot's, and not MPC_ACC_HOR_MAX (flight tasks only)
+        assert set(px4.asked) == set(PX4_PARAMS) - {"MPC_ACC_HOR_MAX"}
         assert not [n for n in px4.asked if n.startswith(("WPNAV", "ANGLE", "ATC_", "GUID"))]
         # the INT32 went as its bytes, not as the float 4.0
         ((name, wire, t),) = px4.sets
@@ -98,16 +100,19 @@ async def test_px4_names_bytewise_integers_and_its_limits():
         assert px4.values["COM_RCL_EXCEPT"] == 4
         limits = params.summary()["vehicle_limits"]
         assert limits["max_speed_mps"] == {"value": 12.0, "source": "MPC_XY_VEL_MAX=12"}
-        assert limits["max_accel_mps2"] == {"value": 5.0, "source": "MPC_ACC_HOR_MAX=5"}
+        # the horizontal thrust in level flight: g sqrt(1 - 0.25) / 0.5 = 17.0 m/s^2
+        assert limits["max_accel_mps2"] == {
+            "value": round(9.81 * math.sqrt(0.75) / 0.5, 4),
+            "source": "MPC_THR_MAX=1 with MPC_THR_HOVER=0.5"}
         assert limits["max_lean_rad"] == {"value": round(math.radians(45), 4),
                                           "source": "MPC_TILTMAX_AIR=45"}
         assert limits["max_descent_mps"]["source"] == "MPC_Z_VEL_MAX_DN=1.5"
         assert limits["max_yaw_rate_rps"]["source"] == "MC_YAWRATE_MAX=200"
         assert limits["setpoint_timeout_s"] == {"value": 1.0, "source": "COM_OF_LOSS_T=1"}
-        # 0.85 * 5 m/s^2 = g tan(bank): 23.4 deg, bound by PX4's horizontal acceleration
+        # 0.85 tan(MPC_TILTMAX_AIR 45) = tan(40.4 deg): the config's 40 deg is flown
         ta = params.summary()["turn_authority"]
-        assert ta["bank_bound_by"] == "MPC_ACC_HOR_MAX=5"
-        assert ta["max_bank_deg"] == round(math.degrees(math.atan(0.85 * 5 / 9.81)), 2)
+        assert ta["bank_bound_by"] == "config controller.max_bank_deg=40"
+        assert ta["max_bank_deg"] == 40.0
         await params.restore(0.5)
         assert px4.values["COM_RCL_EXCEPT"] == 0
     finally:
