@@ -54,6 +54,17 @@ SLOW_TELEMETRY = (
 )
 # metres per 1e-7 degree of latitude (ArduPilot's LATLON_TO_M, AP_Common/Location.h)
 LATLON_TO_M = 0.011131884502145034
+# A home set again at arming is taken; any other home that moves in flight is refused.
+# PX4 sets home at arming (Commander::arm -> HomePosition::setHomePosition) and again at
+# the takeoff it detects (Commander.cpp, "set the home position when taking off"), then
+# corrects its altitude for a while after takeoff (HomePosition::update); ArduCopter at
+# arming (AP_Arming_Copter::arm). While disarmed PX4 moves home only by more than
+# max(2 eph, 1 m) with eph < 5 m for a GNSS home (HomePosition.cpp): the home of a vehicle
+# that armed where it stood moves by GNSS noise, a few metres at most. So a move of up to
+# HOME_AT_ARMING_M within HOME_AT_ARMING_S of the arming or of the last time it was on the
+# ground is taken; the HOME_POSITION stream (0.5 Hz, SLOW_TELEMETRY) brings it within 2 s.
+HOME_AT_ARMING_M = 5.0
+HOME_AT_ARMING_S = 10.0
 MAX_TEXTS = 100  # distinct STATUSTEXTs logged; more are only counted
 REJECT_EPISODE_END_S = 1.0  # plausible this long: a rejection episode is over
 TELEMETRY_ASK_ROUNDS = 10  # an unanswered SET_MESSAGE_INTERVAL is asked again, this often
@@ -150,6 +161,9 @@ class VehicleSession:
         self._home_lat_e7 = self._home_lon_e7 = 0
         self._lon_scale = 1.0
         self._home_at_arming = False
+        self._armed_t_s = -math.inf  # the armed edge, as received
+        self._ground_t_s = -math.inf  # the last message that found it on the ground
+        self.home_updates_at_arming = 0  # homes moved (by up to HOME_AT_ARMING_M) at arming
         self._snapshot: VehicleState | None = None
 
     # ------------------------------------------------------------ derived state
@@ -264,8 +278,11 @@ class VehicleSession:
                 self.custom_mode = msg.custom_mode
                 if armed != self.armed:
                     log.info("vehicle armed" if armed else "vehicle disarmed", mode=self.mode_name)
-                if armed and not self.armed and self._home_source != "HOME_POSITION":
-                    self._home_at_arming = True  # no HOME_POSITION yet: home is here
+                if armed and not self.armed:
+                    if self.first_heartbeat.is_set():  # an arming seen, not one found armed
+                        self._armed_t_s = t_rx_s
+                    if self._home_source != "HOME_POSITION":
+                        self._home_at_arming = True  # no HOME_POSITION yet: home is here
                 self.armed = armed
                 if old != self.mode_name:
                     log.info("vehicle mode", mode=self.mode_name, was=old)
@@ -291,7 +308,7 @@ class VehicleSession:
             if self._on_global_position(msg, t_rx_s):
                 return True
         elif kind == "HOME_POSITION":
-            gate = self._set_home(msg.latitude, msg.longitude, "HOME_POSITION")
+            gate = self._set_home(msg.latitude, msg.longitude, "HOME_POSITION", t_rx_s)
             if self._check(kind, gate, t_rx_s):
                 return True
         elif kind == "VFR_HUD":
@@ -303,6 +320,8 @@ class VehicleSession:
                 self._check(kind, self.gate.reject(kind, "out_of_range"), t_rx_s)
                 return True
             self.landed_state = msg.landed_state
+            if self.landed:
+                self._ground_t_s = t_rx_s
         elif kind == "EKF_STATUS_REPORT":
             self.ekf_flags = msg.flags
         elif kind == "SYS_STATUS":
@@ -356,9 +375,11 @@ class VehicleSession:
         if not _valid_lat_lon(lat, lon):
             self._check(kind, self.gate.reject(kind, "out_of_range"), t_rx_s)
             return True
+        if self.landed:
+            self._ground_t_s = t_rx_s
         if self._home_at_arming:  # home is where it armed (ArduPilot sets it so)
             self._home_at_arming = False
-            self._set_home(lat, lon, "arming position")
+            self._set_home(lat, lon, "arming position", t_rx_s)
         north_m = east_m = math.nan
         if self._home_source is not None:
             north_m = (lat - self._home_lat_e7) * LATLON_TO_M
@@ -379,11 +400,13 @@ class VehicleSession:
             self.velocity_t_s = t_rx_s
         return False
 
-    def _set_home(self, lat_e7: int, lon_e7: int, source: str) -> str | None:
-        """Home for the fence and the pilot's position (ArduPilot sets it at arming).
-        A home that moves in flight is refused: the fence stays where it was."""
+    def _set_home(self, lat_e7: int, lon_e7: int, source: str, t_s: float) -> str | None:
+        """Home for the fence and the pilot's position (ArduPilot and PX4 set it at
+        arming). A home that moves in flight is refused, the fence stays where it was,
+        unless it is the autopilot's own update at arming (HOME_AT_ARMING_M/_S)."""
         if not _valid_lat_lon(lat_e7, lon_e7):
             return self.gate.reject("HOME_POSITION", "out_of_range")
+        moved_m = 0.0
         if self._home_source is not None:
             moved_m = math.hypot((lat_e7 - self._home_lat_e7) * LATLON_TO_M,
                                  (lon_e7 - self._home_lon_e7) * LATLON_TO_M * self._lon_scale)
@@ -392,7 +415,10 @@ class VehicleSession:
                     self._home_source = source
                 return None
             if self.armed and not self.landed:
-                return self.gate.reject("HOME_POSITION", "moved_in_flight")
+                since_s = t_s - max(self._armed_t_s, self._ground_t_s)
+                if not (since_s <= HOME_AT_ARMING_S and moved_m <= HOME_AT_ARMING_M):
+                    return self.gate.reject("HOME_POSITION", "moved_in_flight")
+                self.home_updates_at_arming += 1
         self._home_lat_e7, self._home_lon_e7 = lat_e7, lon_e7
         self._lon_scale = max(math.cos(math.radians(lat_e7 * 1e-7)), 1e-6)
         first = self._home_source is None
@@ -401,7 +427,8 @@ class VehicleSession:
         self.north_m = self.east_m = math.nan
         self.position_t_s = -math.inf
         log.info("home" if first else "home moved", source=source,
-                 lat=round(lat_e7 * 1e-7, 7), lon=round(lon_e7 * 1e-7, 7))  # fmt: skip
+                 lat=round(lat_e7 * 1e-7, 7), lon=round(lon_e7 * 1e-7, 7),
+                 moved_m=None if first else round(moved_m, 2))  # fmt: skip
         return None
 
     # ------------------------------------------------------------------ send
