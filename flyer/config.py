@@ -63,6 +63,18 @@ SIM_PARAM_NAMES = frozenset(
     FENCE_MARGIN FLTMODE_CH FLTMODE1 FLTMODE2 FLTMODE3 FLTMODE4 FLTMODE5 FLTMODE6
     FS_OPTIONS""".split()
 ) | {f"SR{port}_{group}" for port in range(3) for group in SIM_STREAM_GROUPS}
+# The PX4 personality's parameters (sim.autopilot px4): flyer/sim/px4_params.py's table,
+# kept equal by tests/sim/test_px4_personality.py.
+SIM_PX4_PARAM_NAMES = frozenset(
+    """MAV_SYS_ID MAV_COMP_ID MAV_TYPE SYS_AUTOSTART MPC_XY_VEL_MAX MPC_Z_VEL_MAX_UP
+    MPC_Z_VEL_MAX_DN MPC_TILTMAX_AIR MPC_THR_MAX MPC_THR_MIN MPC_THR_HOVER MPC_THR_XY_MARG
+    MPC_XY_P MPC_XY_VEL_P_ACC MPC_XY_VEL_I_ACC MPC_XY_VEL_D_ACC MPC_Z_P MPC_Z_VEL_P_ACC
+    MPC_Z_VEL_I_ACC MPC_Z_VEL_D_ACC MPC_ACC_HOR_MAX MPC_ACC_HOR MPC_XY_CRUISE MPC_Z_V_AUTO_UP
+    MPC_Z_V_AUTO_DN MPC_TKO_SPEED MPC_LAND_SPEED MPC_LAND_ALT2 MC_YAWRATE_MAX MC_ROLL_P
+    MIS_TAKEOFF_ALT COM_OF_LOSS_T COM_OBL_RC_ACT COM_DISARM_LAND COM_DISARM_PRFLT
+    COM_SPOOLUP_TIME COM_RCL_EXCEPT COM_HOME_EN NAV_DLL_ACT NAV_RCL_ACT GF_ACTION
+    GF_MAX_HOR_DIST GF_MAX_VER_DIST RTL_RETURN_ALT""".split()
+)
 # A config is a page of text; anything bigger is the wrong file (or /dev/zero).
 MAX_FILE_BYTES = 1 << 20
 
@@ -504,18 +516,24 @@ class SimConfig(_Model):
     # The safety pilot's RC transmitter is on: RC_CHANNELS carry its sticks and mode switch
     # (flyer/sim/rc.py); false: no RC, and the arming checks say "RC not found".
     rc_transmitter: bool = True
-    # The vehicle's parameters at power-up, by ArduCopter name (SITL's defaults file);
-    # unnamed ones keep ArduCopter's defaults (flyer/sim/params.py, docs/simulation.md).
+    # Whose personality: ArduCopter 4.7 (flyer/sim/vehicle.py) or PX4 v1.15
+    # (flyer/sim/px4.py: its modes, OFFBOARD, parameters; docs/simulation.md).
+    autopilot: Literal["arducopter", "px4"] = "arducopter"
+    # The vehicle's parameters at power-up, by the autopilot's names (SITL's defaults file);
+    # unnamed ones keep its defaults (flyer/sim/params.py, flyer/sim/px4_params.py).
     params: dict[str, float] = Field(default_factory=dict)
 
     @field_validator("params")
     @classmethod
-    def _known_params(cls, value: dict[str, float]) -> dict[str, float]:
-        bad = [name for name in value if name not in SIM_PARAM_NAMES]
+    def _known_params(cls, value: dict[str, float], info: ValidationInfo) -> dict[str, float]:
+        px4 = info.data.get("autopilot") == "px4"
+        known = SIM_PX4_PARAM_NAMES if px4 else SIM_PARAM_NAMES
+        bad = [name for name in value if name not in known]
         if bad:
             raise PydanticCustomError(
-                "unknown_param", "unknown ArduCopter parameter(s) {names} (docs/simulation.md "
-                "lists those the simulated vehicle has)", {"names": ", ".join(bad)},
+                "unknown_param", "unknown {who} parameter(s) {names} (docs/simulation.md "
+                "lists those the simulated vehicle has)",
+                {"who": "PX4" if px4 else "ArduCopter", "names": ", ".join(bad)},
             )
         return value
 
@@ -964,6 +982,13 @@ def _check_modes(cfg: Config) -> list[str]:
         problems.append(
             "vehicle.auto_takeoff.enabled: not supported with autopilot 'px4' (its takeoff "
             "leaves OFFBOARD); take off by RC or QGC and switch to OFFBOARD, got true"
+        )
+    if cfg.vehicle.link.scheme == "sim" and (cfg.sim.autopilot == "px4") != (
+            cfg.vehicle.autopilot == "px4"):
+        problems.append(
+            f"vehicle.autopilot: must be the simulated vehicle's (sim.autopilot "
+            f"{_show(cfg.sim.autopilot)}: {'px4' if cfg.sim.autopilot == 'px4' else 'ardupilot'})"
+            f", or flyer reads the other autopilot's modes, got {_show(cfg.vehicle.autopilot)}"
         )
     if cfg.sim.radio.enabled and cfg.vehicle.link.scheme != "sim":
         problems.append(

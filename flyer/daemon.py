@@ -281,9 +281,10 @@ class Daemon:
         url = self._link_override or self.cfg.vehicle.link
         if url.scheme != "sim":
             return url
-        from flyer.sim.vehicle import SimVehicle  # only simulation needs it
+        from flyer.sim.autopilots import make_sim_vehicle  # only simulation needs it
 
-        self.sim = SimVehicle(self.cfg.sim, parse_link_url("udpin:127.0.0.1:0"))
+        # ArduCopter's or PX4's personality (sim.autopilot)
+        self.sim = make_sim_vehicle(self.cfg.sim, parse_link_url("udpin:127.0.0.1:0"))
         tg.create_task(self.sim.run(), name="sim-vehicle")
         await self.sim.ready.wait()
         log.info("simulated vehicle", port=self.sim.local_port)

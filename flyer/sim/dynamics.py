@@ -178,6 +178,14 @@ class QuadDynamics:
             self._guided.limits = limits
         self.max_lean_rad = limits.lean_max_rad
 
+    def use_controller(self, controller: GuidedController) -> None:
+        """Another autopilot's position controller in place of ArduCopter's, with the same
+        interface (`limits`, `reset`, `step`, `lean_limited`): PX4's PositionControl
+        (flyer/sim/px4_control.py). `set_limits` then hands it its own limits."""
+        self._guided = controller
+        self.max_lean_rad = controller.limits.lean_max_rad
+        self._reset_guided()
+
     @property
     def lean_limited(self) -> bool:
         """The last step's acceleration was cut to g·tan(lean max)."""

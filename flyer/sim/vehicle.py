@@ -122,6 +122,8 @@ class SimVehicle(TelemetryMixin):
     endpoint is bound. Extra parameters not (yet) in `SimConfig` are keyword arguments.
     """
 
+    BANNER = ("ArduCopter V4.7.0-dev (flyer sim)", "Frame: QUAD/X")  # said at boot
+
     def __init__(
         self,
         cfg: SimConfig,
@@ -686,8 +688,8 @@ class SimVehicle(TelemetryMixin):
         self._next_track_s = now_s
         if self._ep is not None:
             self._ep.mav.seq = 0
-            self._statustext(mavlink2.MAV_SEVERITY_INFO, "ArduCopter V4.7.0-dev (flyer sim)")
-            self._statustext(mavlink2.MAV_SEVERITY_INFO, "Frame: QUAD/X")
+            for text in self.BANNER:
+                self._statustext(mavlink2.MAV_SEVERITY_INFO, text)
 
     # ============================================================ receiving
     def _on_message(self, msg: MAVLinkMessage, t_rx_s: float) -> None:
@@ -1178,7 +1180,9 @@ async def serve_sim_vehicle(
 
     `options` are SimVehicle's keyword arguments. Raises LinkError if the link cannot open.
     """
-    vehicle = SimVehicle(cfg, url, **options)
+    from flyer.sim.autopilots import make_sim_vehicle  # sim.autopilot: ArduCopter or PX4
+
+    vehicle = make_sim_vehicle(cfg, url, **options)
     try:
         async with asyncio.TaskGroup() as tasks:
             runner = tasks.create_task(vehicle.run(), name="sim-vehicle")

@@ -1,0 +1,515 @@
+"""The simulated vehicle as PX4 v1.15 (`sim.autopilot: px4`): a personality over the
+ArduCopter shell of flyer/sim/vehicle.py, which keeps the link, the physics tick, the
+telemetry builders and the records; what PX4 does differently is here, each with the file
+of PX4-Autopilot it follows:
+
+- HEARTBEAT: MAV_AUTOPILOT_PX4, custom_mode with the main mode in bits 16..23 and the AUTO
+  sub mode in bits 24..31 (src/modules/commander/px4_custom_mode.h; flyer/vehicle/modes.py
+  decodes it), the base_mode flags of src/modules/mavlink/streams/HEARTBEAT.hpp.
+- Modes by MAV_CMD_DO_SET_MODE (param1 base_mode with CUSTOM_MODE_ENABLED, param2 main,
+  param3 sub: Commander.cpp handle_command) or SET_MODE, as QGroundControl sends them;
+  refused with MAV_RESULT_TEMPORARILY_REJECTED where the mode cannot run.
+- OFFBOARD: every valid SET_POSITION_TARGET_LOCAL_NED is the offboard signal
+  (mavlink_receiver.cpp publishes offboard_control_mode for it in any mode) but moves the
+  vehicle only in OFFBOARD ("only publish setpoint once in OFFBOARD"); OFFBOARD is refused
+  without a signal younger than COM_OF_LOSS_T (HealthAndArmingChecks/checks/
+  offboardCheck.cpp) and left when it gets older, to COM_OBL_RC_ACT's mode (commander/
+  failsafe/failsafe.cpp; without RC Position, Altitude and Manual fall back to Hold:
+  failsafe/framework.cpp). BODY_NED velocities turn by the heading only; frames other than
+  LOCAL_NED and BODY_NED are "unsupported" and ignored (nothing stops).
+- The velocity control: PX4's PositionControl (flyer/sim/px4_control.py), tilt within
+  MPC_TILTMAX_AIR, thrust within MPC_THR_MAX, no acceleration shaping in offboard.
+- Arming: refused ("Arming denied: ...") without a position estimate; home set at arming
+  (Commander::arm -> HomePosition::setHomePosition) and again when the takeoff is detected
+  (Commander.cpp, "set the home position when taking off"), HOME_POSITION sent; disarmed
+  COM_DISARM_PRFLT after arming without a takeoff, COM_DISARM_LAND after landing.
+- AUTO.TAKEOFF (NAV_TAKEOFF, or the mode): climbs at MPC_TKO_SPEED to MIS_TAKEOFF_ALT (or
+  the command's altitude, AMSL) after COM_SPOOLUP_TIME, then AUTO.LOITER (navigator
+  takeoff.cpp); AUTO.LOITER holds; AUTO.LAND descends at MPC_Z_V_AUTO_DN, MPC_LAND_SPEED
+  below MPC_LAND_ALT2; AUTO.RTL climbs to RTL_RETURN_ALT, returns, lands.
+- Parameters: PX4's names and defaults, INT32 packed bytewise in PARAM_VALUE
+  (flyer/sim/px4_params.py). The ArduCopter table of the shell stays inside, never served.
+- Telemetry streams unasked (mavlink_main.cpp configure_streams: PX4 streams by default,
+  EXTENDED_SYS_STATE and HOME_POSITION among them); SET_MESSAGE_INTERVAL works as there.
+
+Not modelled: the RC sticks (Position, Altitude and Manual hold with centred sticks),
+COM_RC_OVERRIDE, missions, geofence actions, the data-link loss failsafe (NAV_DLL_ACT 0).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from enum import IntEnum
+from typing import Any
+
+from pymavlink.dialects.v20 import ardupilotmega as mavlink2
+
+from flyer.config import SimConfig
+from flyer.link.mavlink import MAVLinkMessage
+from flyer.link.url import LinkUrl
+from flyer.sim.px4_control import Px4Limits, Px4PositionControl
+from flyer.sim.px4_params import Px4ParamProtocol, Px4ParamStore
+from flyer.sim.telemetry import _finite
+from flyer.sim.vehicle import SimVehicle
+
+FORCE_MAGIC = 21196.0  # param2 of COMPONENT_ARM_DISARM: arm or disarm without checks
+_MAIN, _SUB = 16, 24
+
+
+class Px4Mode(IntEnum):
+    """HEARTBEAT.custom_mode of PX4's modes: main << 16 | sub << 24 (px4_custom_mode.h)."""
+
+    MANUAL = 1 << _MAIN
+    ALTCTL = 2 << _MAIN
+    POSCTL = 3 << _MAIN
+    AUTO_TAKEOFF = 4 << _MAIN | 2 << _SUB
+    AUTO_LOITER = 4 << _MAIN | 3 << _SUB
+    AUTO_MISSION = 4 << _MAIN | 4 << _SUB
+    AUTO_RTL = 4 << _MAIN | 5 << _SUB
+    AUTO_LAND = 4 << _MAIN | 6 << _SUB
+    ACRO = 5 << _MAIN
+    OFFBOARD = 6 << _MAIN
+    STABILIZED = 7 << _MAIN
+
+
+def px4_mode(main: int, sub: int) -> Px4Mode | None:
+    """The mode of DO_SET_MODE's param2/param3 (the sub mode counts for AUTO only)."""
+    value = (main & 0xFF) << _MAIN | ((sub & 0xFF) << _SUB if main == 4 else 0)
+    try:
+        return Px4Mode(value)
+    except ValueError:
+        return None
+
+
+_AUTO = frozenset({Px4Mode.AUTO_TAKEOFF, Px4Mode.AUTO_LOITER, Px4Mode.AUTO_MISSION,
+                   Px4Mode.AUTO_RTL, Px4Mode.AUTO_LAND})
+_NEEDS_POSITION = _AUTO | {Px4Mode.POSCTL, Px4Mode.OFFBOARD}
+_STICK_MODES = frozenset({Px4Mode.MANUAL, Px4Mode.ALTCTL, Px4Mode.POSCTL, Px4Mode.ACRO,
+                          Px4Mode.STABILIZED})
+# COM_OBL_RC_ACT (commander_params.c): the mode offboard loss switches to
+_OFFBOARD_LOSS = {0: Px4Mode.POSCTL, 1: Px4Mode.ALTCTL, 2: Px4Mode.STABILIZED,
+                  3: Px4Mode.AUTO_RTL, 4: Px4Mode.AUTO_LAND, 5: Px4Mode.AUTO_LOITER}
+_OFFBOARD_FRAMES = frozenset({mavlink2.MAV_FRAME_LOCAL_NED, mavlink2.MAV_FRAME_BODY_NED})
+_POS_IGNORE, _VEL_IGNORE, _YAW_IGNORE, _YAW_RATE_IGNORE = 0x007, 0x038, 0x400, 0x800
+# Streamed unasked, as PX4's onboard link does (rates lower than PX4's own onboard ones to
+# spare a shared test machine; flyer asks its 30 Hz with SET_MESSAGE_INTERVAL anyway).
+STREAMS_HZ: Mapping[int, float] = {
+    mavlink2.MAVLINK_MSG_ID_SYS_STATUS: 1.0,
+    mavlink2.MAVLINK_MSG_ID_EXTENDED_SYS_STATE: 1.0,
+    mavlink2.MAVLINK_MSG_ID_HOME_POSITION: 0.5,
+    mavlink2.MAVLINK_MSG_ID_GPS_RAW_INT: 1.0,
+    mavlink2.MAVLINK_MSG_ID_ATTITUDE: 10.0,
+    mavlink2.MAVLINK_MSG_ID_GLOBAL_POSITION_INT: 5.0,
+    mavlink2.MAVLINK_MSG_ID_LOCAL_POSITION_NED: 5.0,
+    mavlink2.MAVLINK_MSG_ID_VFR_HUD: 4.0,
+}
+QGC_SYSID, QGC_COMPID = 255, 190  # QGroundControl's own ids
+
+
+class Px4SimVehicle(SimVehicle):
+    """The simulated vehicle with PX4's rules. `px4_params` is what it serves."""
+
+    BANNER = ("PX4 v1.15.4 (flyer sim)", "sihsim_quadx")
+
+    def __init__(self, cfg: SimConfig, link_url: LinkUrl, *,
+                 params: Mapping[str, float] | None = None,
+                 telemetry_rates_hz: Mapping[int, float] | None = None, **options: Any) -> None:
+        self.px4_params = Px4ParamStore({**cfg.params, **(params or {})})  # ValueError: names
+        # the shell runs on ArduCopter's defaults inside (RC, streams): never served
+        shell = cfg.model_copy(update={"params": {}})
+        self._last_signal_s = -math.inf  # the offboard signal: the newest valid setpoint
+        self._takeoff_alt_m = math.nan  # AUTO.TAKEOFF's target above home, once started
+        self._frame_text_s = -math.inf
+        self._px4_protocol: Px4ParamProtocol | None = None
+        self.offboard_losses = 0  # left OFFBOARD for want of a signal
+        self.offboard_refusals = 0  # OFFBOARD asked without a signal
+        super().__init__(shell, link_url, telemetry_rates_hz={**STREAMS_HZ,
+                                                              **(telemetry_rates_hz or {})},
+                         **options)  # fmt: skip
+        self.cfg = cfg
+        self._dyn.use_controller(Px4PositionControl(Px4Limits.from_params(self.px4_params)))
+        self._apply_px4_params()
+        del self._builders[mavlink2.MAVLINK_MSG_ID_EKF_STATUS_REPORT]  # ArduPilot's own
+        self._commands.pop(mavlink2.MAV_CMD_CONDITION_YAW, None)  # not PX4's
+        self._commands.update({
+            mavlink2.MAV_CMD_COMPONENT_ARM_DISARM: self._px4_arm_disarm,
+            mavlink2.MAV_CMD_NAV_TAKEOFF: self._px4_takeoff,
+            mavlink2.MAV_CMD_NAV_LAND: lambda p, t: self._px4_mode_result(Px4Mode.AUTO_LAND, t),
+            mavlink2.MAV_CMD_NAV_RETURN_TO_LAUNCH: lambda p, t: self._px4_mode_result(
+                Px4Mode.AUTO_RTL, t),
+            mavlink2.MAV_CMD_DO_SET_MODE: self._px4_do_set_mode,
+        })  # fmt: skip
+
+    # ------------------------------------------------------------ parameters
+    def _p(self, name: str) -> float:
+        return self.px4_params[name]
+
+    def _apply_px4_params(self) -> None:
+        dyn = self._dyn
+        dyn.set_limits(Px4Limits.from_params(self.px4_params))  # type: ignore[arg-type]
+        dyn.takeoff_speed_mps = max(self._p("MPC_TKO_SPEED"), 0.1)
+        dyn.max_climb_mps = max(self._p("MPC_Z_V_AUTO_UP"), 0.1)  # the auto modes' climb
+        dyn.max_descent_mps = max(self._p("MPC_Z_V_AUTO_DN"), 0.1)
+        dyn.max_horizontal_mps = max(self._p("MPC_XY_CRUISE"), 0.1)
+        dyn.max_yaw_rate_rps = math.radians(max(self._p("MC_YAWRATE_MAX"), 1.0))
+
+    def _px4_param_changed(self, name: str, value: float) -> None:
+        self._apply_px4_params()
+
+    @property
+    def guid_timeout_s(self) -> float:
+        return math.inf  # no GUID_TIMEOUT: COM_OF_LOSS_T leaves the mode instead
+
+    @property
+    def auto_disarm_s(self) -> float:
+        if self._auto_disarm_override_s is not None:
+            return self._auto_disarm_override_s
+        flown = self._armed_at_s is not None and bool(self.liftoffs) and (
+            self.liftoffs[-1] >= self._armed_at_s)
+        delay = self._p("COM_DISARM_LAND") if flown else self._p("COM_DISARM_PRFLT")
+        return delay if delay > 0 else 0.0  # 0 or less: off
+
+    @property
+    def rtl_alt_m(self) -> float:
+        return self._p("RTL_RETURN_ALT")
+
+    @property
+    def rtl_speed_mps(self) -> float:
+        return self._p("MPC_XY_CRUISE")
+
+    @property
+    def land_speed_mps(self) -> float:
+        return self._p("MPC_LAND_SPEED")
+
+    @property
+    def land_speed_high_mps(self) -> float:
+        return self._p("MPC_Z_V_AUTO_DN")
+
+    def _land(self) -> None:
+        self._dyn.land(high_speed_mps=self.land_speed_high_mps, low_speed_mps=self.land_speed_mps,
+                       low_alt_m=self._p("MPC_LAND_ALT2"))
+
+    # ----------------------------------------------------------------- state
+    @property
+    def takes_setpoints(self) -> bool:
+        return self.mode is Px4Mode.OFFBOARD
+
+    def offboard_available(self, now_s: float) -> bool:
+        """offboardCheck.cpp: a signal younger than COM_OF_LOSS_T, and a position estimate."""
+        return now_s - self._last_signal_s < self._p("COM_OF_LOSS_T") and self.ekf_ready(now_s)
+
+    def _boot(self, now_s: float) -> None:
+        super()._boot(now_s)
+        self.mode = Px4Mode.POSCTL  # type: ignore[assignment]
+        self._last_signal_s = -math.inf
+        self._takeoff_alt_m = math.nan
+
+    # the ArduCopter rules PX4 does not have
+    def _prearm_display(self, now_s: float) -> None:
+        return None  # PX4 reports health in events, not in a "PreArm:" text every 30 s
+
+    def _gcs_failsafe(self, now_s: float) -> None:
+        return None  # NAV_DLL_ACT 0: no data-link loss action by default
+
+    def _pilot_yaw(self) -> None:
+        return None  # offboard ignores the sticks (COM_RC_OVERRIDE not modelled)
+
+    def _prearm_failures(self, t: float) -> list[str]:
+        return [] if self.ekf_ready(t) else ["Resolve system health failures first"]
+
+    # ------------------------------------------------------------------ tick
+    def _tick(self, now_s: float) -> None:
+        if self.rebooting and now_s < (self._reboot_until_s or 0.0):
+            return super()._tick(now_s)
+        self._now_s = now_s  # the step's own time, for what this step says
+        self._offboard_watch(now_s)
+        dyn = self._dyn
+        if (self.mode is Px4Mode.AUTO_TAKEOFF and dyn.armed and dyn.landed
+                and not dyn.taking_off):
+            self._start_takeoff(now_s)
+        was_landed = dyn.landed
+        super()._tick(now_s)
+        if self.mode is Px4Mode.AUTO_RTL:
+            self._rtl_step()
+        if was_landed and not dyn.landed and dyn.armed and self._p("COM_HOME_EN") != 0:
+            self._set_home(now_s)  # "set the home position when taking off"
+        if (self.mode is Px4Mode.AUTO_TAKEOFF and math.isfinite(self._takeoff_alt_m)
+                and not dyn.landed and not dyn.taking_off):
+            self._takeoff_alt_m = math.nan
+            self._statustext(mavlink2.MAV_SEVERITY_INFO, "Takeoff completed")
+            self._set_mode(Px4Mode.AUTO_LOITER, now_s, reason="NAVIGATOR")
+
+    def _offboard_watch(self, now_s: float) -> None:
+        """COM_OF_LOSS_T without a setpoint in OFFBOARD: COM_OBL_RC_ACT's mode."""
+        if self.mode is not Px4Mode.OFFBOARD or self.offboard_available(now_s):
+            return
+        self.offboard_losses += 1
+        action = int(self._p("COM_OBL_RC_ACT"))
+        self._statustext(mavlink2.MAV_SEVERITY_CRITICAL, "Failsafe activated: no offboard signal")
+        if action in (6, 7):  # Terminate, Disarm
+            self._disarm(now_s, "Disarmed by failsafe")
+            self.mode = Px4Mode.AUTO_LOITER  # type: ignore[assignment]
+            self._after_ack(mavlink2.MAVLINK_MSG_ID_HEARTBEAT, now_s)
+            return
+        mode = _OFFBOARD_LOSS.get(action, Px4Mode.POSCTL)
+        if mode in _STICK_MODES and not self.rc.transmitter_on:
+            mode = Px4Mode.AUTO_LOITER  # framework.cpp: no manual control, Hold
+        self._set_mode(mode, now_s, reason="FAILSAFE")
+
+    # ----------------------------------------------------------------- modes
+    def _set_mode(self, mode: int, t: float, *, reason: str) -> bool:
+        try:
+            new = Px4Mode(mode)
+        except ValueError:
+            return False
+        if new is self.mode:
+            return True
+        dyn = self._dyn
+        if new is Px4Mode.OFFBOARD and not self.offboard_available(t):
+            self.offboard_refusals += 1
+            self._statustext(mavlink2.MAV_SEVERITY_CRITICAL,
+                             "Switching to Offboard is currently not available")
+            return False
+        if new in _NEEDS_POSITION and not self.ekf_ready(t):
+            self._statustext(mavlink2.MAV_SEVERITY_CRITICAL,
+                             "Switching to mode is currently not available: no position")
+            return False
+        if new is Px4Mode.AUTO_MISSION:
+            self._statustext(mavlink2.MAV_SEVERITY_CRITICAL, "Mission rejected: no mission")
+            return False
+        self.mode = new  # type: ignore[assignment]
+        self._rtl_phase = None
+        self._takeoff_alt_m = math.nan
+        if new is Px4Mode.AUTO_LAND:
+            self._land()
+        elif new is Px4Mode.AUTO_RTL:
+            self._start_rtl()
+        elif new is Px4Mode.AUTO_TAKEOFF and dyn.armed and dyn.landed:
+            self._start_takeoff(t)
+        else:
+            dyn.hold()  # OFFBOARD holds until its first setpoint; the others hold
+        self._setpoint_timed_out = True
+        self._after_ack(mavlink2.MAVLINK_MSG_ID_HEARTBEAT, t)
+        return True
+
+    def _px4_mode_result(self, mode: Px4Mode | None, t: float) -> int:
+        if mode is None:
+            return mavlink2.MAV_RESULT_DENIED
+        ok = self._set_mode(mode, t, reason="GCS")
+        return mavlink2.MAV_RESULT_ACCEPTED if ok else mavlink2.MAV_RESULT_TEMPORARILY_REJECTED
+
+    def _px4_do_set_mode(self, p: tuple[float, ...], t: float) -> int:
+        if not _finite(p[0], p[1], p[2]):
+            return mavlink2.MAV_RESULT_DENIED
+        if int(p[0]) & mavlink2.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED == 0:
+            return mavlink2.MAV_RESULT_DENIED  # base_mode-only switching: not modelled
+        return self._px4_mode_result(px4_mode(int(p[1]), int(p[2])), t)
+
+    def _on_set_mode(self, msg: Any, t: float) -> None:
+        if int(msg.target_system) not in (0, self.system_id):
+            self.rejected["wrong_target"] += 1
+            return
+        custom = int(msg.custom_mode)
+        if int(msg.base_mode) & mavlink2.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED:
+            result = self._px4_mode_result(px4_mode(custom >> _MAIN & 0xFF,
+                                                    custom >> _SUB & 0xFF), t)  # fmt: skip
+        else:
+            result = mavlink2.MAV_RESULT_DENIED
+        from flyer.sim.records import CommandRecord
+
+        self.commands.append(CommandRecord(
+            t, "SET_MODE", mavlink2.MAVLINK_MSG_ID_SET_MODE,
+            (float(msg.base_mode), float(custom), 0.0, 0.0, 0.0, 0.0, 0.0), result,
+            msg.get_srcSystem(), msg.get_srcComponent()))  # fmt: skip
+
+    # ------------------------------------------------------ arming, takeoff
+    def _px4_arm_disarm(self, p: tuple[float, ...], t: float) -> int:
+        dyn = self._dyn
+        forced = p[1] == FORCE_MAGIC
+        if p[0] == 1.0:
+            if dyn.armed:
+                return mavlink2.MAV_RESULT_ACCEPTED
+            if not forced:
+                reasons = self._prearm_failures(t)
+                if self.mode is Px4Mode.OFFBOARD and not self.offboard_available(t):
+                    reasons.append("Offboard not available")
+                if reasons:
+                    for reason in reasons:
+                        self._statustext(mavlink2.MAV_SEVERITY_CRITICAL,
+                                         f"Arming denied: {reason}")
+                    return mavlink2.MAV_RESULT_TEMPORARILY_REJECTED
+            dyn.arm()
+            self._armed_at_s = t
+            self.arm_times.append(t)
+            self._landed_since_s = t
+            self._statustext(mavlink2.MAV_SEVERITY_INFO, "Armed by external command")
+            if dyn.landed and self._p("COM_HOME_EN") != 0:  # Commander::arm: home here
+                s = dyn.state
+                self._home_n_m, self._home_e_m = s.north_m, s.east_m
+                self._home_set = True
+                self._after_ack(mavlink2.MAVLINK_MSG_ID_HOME_POSITION, t)
+            return mavlink2.MAV_RESULT_ACCEPTED
+        if p[0] == 0.0:
+            if not dyn.armed:
+                return mavlink2.MAV_RESULT_ACCEPTED
+            if not dyn.landed and not forced:
+                self._statustext(mavlink2.MAV_SEVERITY_CRITICAL, "Disarming denied: not landed")
+                return mavlink2.MAV_RESULT_TEMPORARILY_REJECTED
+            self._disarm(t, "Disarmed by external command")
+            return mavlink2.MAV_RESULT_ACCEPTED
+        return mavlink2.MAV_RESULT_UNSUPPORTED
+
+    def _px4_takeoff(self, p: tuple[float, ...], t: float) -> int:
+        """NAV_TAKEOFF: AUTO.TAKEOFF to param7 (AMSL; NaN: MIS_TAKEOFF_ALT above home)."""
+        if not self.ekf_ready(t):
+            return mavlink2.MAV_RESULT_TEMPORARILY_REJECTED
+        self._requested_alt_m = p[6] - self.cfg.home_alt_m if math.isfinite(p[6]) else math.nan
+        if not self._set_mode(Px4Mode.AUTO_TAKEOFF, t, reason="GCS"):
+            return mavlink2.MAV_RESULT_TEMPORARILY_REJECTED
+        return mavlink2.MAV_RESULT_ACCEPTED
+
+    def _start_takeoff(self, t: float) -> None:
+        requested = getattr(self, "_requested_alt_m", math.nan)
+        self._requested_alt_m = math.nan
+        alt = self._p("MIS_TAKEOFF_ALT")
+        if math.isfinite(requested):  # takeoff.cpp: never below MIS_TAKEOFF_ALT
+            alt = max(alt, requested)
+        dyn = self._dyn
+        dyn.spool_up_s = max(self._p("COM_SPOOLUP_TIME"), 0.0)
+        if dyn.takeoff(alt):
+            self._takeoff_alt_m = alt
+            self._statustext(mavlink2.MAV_SEVERITY_INFO, f"Takeoff to {alt:.1f} meters above home")
+
+    # ------------------------------------------------------------ setpoints
+    def _apply_setpoint(self, msg: Any, frame: int, mask: int, t: float) -> str:
+        if not self._for_me(msg):
+            return "wrong_target"
+        if frame not in _OFFBOARD_FRAMES:
+            if t - self._frame_text_s > 1.0:  # said, not every 30 Hz
+                self._frame_text_s = t
+                self._statustext(mavlink2.MAV_SEVERITY_CRITICAL,
+                                 f"SET_POSITION_TARGET_LOCAL_NED coordinate frame {frame} "
+                                 "unsupported")
+            return "bad_frame"  # ignored: no signal, nothing stops
+        use_vel, use_pos = not mask & _VEL_IGNORE, not mask & _POS_IGNORE
+        vx, vy, vz = float(msg.vx), float(msg.vy), float(msg.vz)
+        x, y, z = float(msg.x), float(msg.y), float(msg.z)
+        yaw_rate = None if mask & _YAW_RATE_IGNORE else float(msg.yaw_rate)
+        yaw = None if mask & _YAW_IGNORE else float(msg.yaw)
+        used = [v for v, on in ((vx, use_vel), (vy, use_vel), (vz, use_vel), (x, use_pos),
+                                (y, use_pos), (z, use_pos), (yaw_rate, yaw_rate is not None),
+                                (yaw, yaw is not None)) if on]  # fmt: skip
+        if not (use_vel or use_pos):
+            return "bad_type_mask"  # "SET_POSITION_TARGET_LOCAL_NED invalid"
+        if not all(v is not None and math.isfinite(v) for v in used):
+            return "non_finite"  # PositionControl's inputs invalid: not a signal
+        self._last_signal_s = t
+        if self.mode is not Px4Mode.OFFBOARD:
+            return "not_offboard"  # the signal only: no trajectory_setpoint outside OFFBOARD
+        dyn = self._dyn
+        s = dyn.state
+        body = frame == mavlink2.MAV_FRAME_BODY_NED
+        cos_yaw, sin_yaw = math.cos(s.yaw_rad), math.sin(s.yaw_rad)
+        if use_vel:
+            if body:  # the heading only: vz stays earth frame, down positive
+                vx, vy = vx * cos_yaw - vy * sin_yaw, vx * sin_yaw + vy * cos_yaw
+            dyn.set_velocity(vx, vy, vz, yaw_rate_rps=yaw_rate, yaw_rad=yaw)
+        else:
+            if body:
+                x, y = x * cos_yaw - y * sin_yaw, x * sin_yaw + y * cos_yaw
+                x, y, z = x + s.north_m, y + s.east_m, z + s.down_m
+            else:
+                x, y = x + self._origin_n_m, y + self._origin_e_m
+            dyn.set_position(x, y, z, yaw_rad=yaw)
+        self._last_setpoint_s = t
+        self._setpoint_timed_out = False
+        return "on_ground" if dyn.landed else "ok"
+
+    # ------------------------------------------------------------ parameters
+    def _protocol(self) -> Px4ParamProtocol | None:
+        if self._px4_protocol is None and self._ep is not None:
+            self._px4_protocol = Px4ParamProtocol(self.px4_params, self._ep.mav, self._send,
+                                                  on_set=self._px4_param_changed)
+        return self._px4_protocol
+
+    def _on_param_request_list(self, msg: Any, t: float) -> None:
+        proto = self._protocol()
+        if self._for_me(msg) and proto is not None:
+            proto.request_list()
+
+    def _on_param_request_read(self, msg: Any, t: float) -> None:
+        proto = self._protocol()
+        if self._for_me(msg) and proto is not None:
+            proto.request_read(msg.param_id, int(msg.param_index))
+
+    def _on_param_set(self, msg: Any, t: float) -> None:
+        proto = self._protocol()
+        if self._for_me(msg) and proto is not None:
+            before = proto.unknown_sets + proto.bad_values
+            proto.set(msg.param_id, float(msg.param_value), int(msg.param_type))
+            if proto.unknown_sets + proto.bad_values > before:
+                self.rejected["param"] += 1
+
+    # -------------------------------------------------------------- messages
+    def _cmd_set_message_interval(self, p: tuple[float, ...], t: float) -> int:
+        if _finite(p[0]) and int(p[0]) not in self._builders:
+            return mavlink2.MAV_RESULT_DENIED  # no such stream here (no ArduPilot text)
+        return super()._cmd_set_message_interval(p, t)
+
+    def _heartbeat(self, now_s: float) -> MAVLinkMessage | None:
+        assert self._ep is not None
+        mode = self.mode
+        base = mavlink2.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED
+        if self.armed:
+            base |= mavlink2.MAV_MODE_FLAG_SAFETY_ARMED
+        if self.rc.transmitter_on:
+            base |= mavlink2.MAV_MODE_FLAG_MANUAL_INPUT_ENABLED
+        if mode not in (Px4Mode.MANUAL, Px4Mode.ACRO):
+            base |= mavlink2.MAV_MODE_FLAG_STABILIZE_ENABLED
+        if mode in _NEEDS_POSITION:
+            base |= mavlink2.MAV_MODE_FLAG_GUIDED_ENABLED
+        if mode in _AUTO or mode is Px4Mode.OFFBOARD:
+            base |= mavlink2.MAV_MODE_FLAG_AUTO_ENABLED
+        status = mavlink2.MAV_STATE_ACTIVE if self.armed else mavlink2.MAV_STATE_STANDBY
+        return self._ep.mav.heartbeat_encode(mavlink2.MAV_TYPE_QUADROTOR,
+                                             mavlink2.MAV_AUTOPILOT_PX4, base, int(mode),
+                                             status, 3)  # fmt: skip
+
+    def _autopilot_version(self, now_s: float) -> MAVLinkMessage | None:
+        assert self._ep is not None
+        capabilities = (
+            mavlink2.MAV_PROTOCOL_CAPABILITY_MAVLINK2
+            | mavlink2.MAV_PROTOCOL_CAPABILITY_SET_POSITION_TARGET_LOCAL_NED
+            | mavlink2.MAV_PROTOCOL_CAPABILITY_COMMAND_INT
+            | mavlink2.MAV_PROTOCOL_CAPABILITY_PARAM_ENCODE_BYTEWISE
+        )
+        version = (1 << 24) | (15 << 16) | (4 << 8) | mavlink2.FIRMWARE_VERSION_TYPE_OFFICIAL
+        return self._ep.mav.autopilot_version_encode(
+            capabilities, version, 0, 0, 0, list(b"f1e5e0fe"), [0] * 8, [0] * 8, 0, 0,
+            0x464C59455253494D)
+
+    # ------------------------------------------------------------- test hook
+    def qgc_command(self, command: int, *params: float) -> int:
+        """The safety pilot's ground station (QGroundControl, system 255, on a link of its
+        own) sends COMMAND_LONG: handled as any command, its ACK addressed to it. Returns
+        the MAV_RESULT."""
+        codec = mavlink2.MAVLink(None, srcSystem=QGC_SYSID, srcComponent=QGC_COMPID)
+        p = [*params, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0][:7]
+        wire = codec.command_long_encode(self.system_id, self.component_id, command, 0, *p)
+        (msg,) = mavlink2.MAVLink(None).parse_buffer(wire.pack(codec))
+        before = len(self.commands)
+        self._on_message(msg, self._clock())
+        if len(self.commands) == before:
+            return mavlink2.MAV_RESULT_FAILED  # not handled at all (rebooting)
+        return self.commands[-1].result
+
+    def qgc_set_mode(self, mode: Px4Mode) -> int:
+        """MAV_CMD_DO_SET_MODE as QGroundControl sends it: base_mode, main, sub."""
+        value = int(mode)
+        return self.qgc_command(mavlink2.MAV_CMD_DO_SET_MODE,
+                                float(mavlink2.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED),
+                                float(value >> _MAIN & 0xFF), float(value >> _SUB & 0xFF))
+
+
+__all__ = ["STREAMS_HZ", "Px4Mode", "Px4SimVehicle", "px4_mode"]
