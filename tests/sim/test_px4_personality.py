@@ -5,6 +5,7 @@ AUTO.TAKEOFF / LOITER / LAND."""
 
 import asyncio
 import contextlib
+import itertools
 import math
 import struct
 
@@ -75,7 +76,7 @@ def test_the_config_knows_px4s_names_and_refuses_ardupilots():
     assert cfg.sim.params == {"MPC_TILTMAX_AIR": 35}
     with pytest.raises(ConfigError, match="unknown PX4 parameter"):
         config_from_data({"sim": {"autopilot": "px4", "params": {"WPNAV_ACCEL": 500}}})
-    with pytest.raises(ConfigError, match="vehicle.autopilot: must be the simulated"):
+    with pytest.raises(ConfigError, match=r"vehicle\.autopilot: must be the simulated"):
         config_from_data({"sim": {"autopilot": "px4"}, "vehicle": {"link": "sim"}})
 
 
@@ -165,7 +166,7 @@ async def test_the_tilt_limit_bounds_the_acceleration_not_mpc_acc_hor_max(px4):
     track = list(vehicle.track)[mark:]
     pitch = max(abs(s.pitch_rad) for s in track)
     assert math.degrees(pitch) == pytest.approx(25.0, abs=1.0)
-    accel = max((b.vn_mps - a.vn_mps) / (b.t_s - a.t_s) for a, b in zip(track, track[1:]))
+    accel = max((b.vn_mps - a.vn_mps) / (b.t_s - a.t_s) for a, b in itertools.pairwise(track))
     assert 3.0 < accel <= 9.81 * math.tan(math.radians(25.0)) * 1.05  # far above 1 m/s^2
 
 
