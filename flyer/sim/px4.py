@@ -104,7 +104,7 @@ STREAMS_HZ: Mapping[int, float] = {
     mavlink2.MAVLINK_MSG_ID_LOCAL_POSITION_NED: 5.0,
     mavlink2.MAVLINK_MSG_ID_VFR_HUD: 4.0,
 }
-QGC_SYSID, QGC_COMPID = 255, 190  # QGroundControl's own ids
+QGC_SYSID, QGC_COMPID = 254, 190  # a second ground station (flyer is 255 by default)
 
 
 class Px4SimVehicle(SimVehicle):
@@ -491,7 +491,7 @@ class Px4SimVehicle(SimVehicle):
 
     # ------------------------------------------------------------- test hook
     def qgc_command(self, command: int, *params: float) -> int:
-        """The safety pilot's ground station (QGroundControl, system 255, on a link of its
+        """The safety pilot's ground station (QGroundControl, system 254, on a link of its
         own) sends COMMAND_LONG: handled as any command, its ACK addressed to it. Returns
         the MAV_RESULT."""
         codec = mavlink2.MAVLink(None, srcSystem=QGC_SYSID, srcComponent=QGC_COMPID)

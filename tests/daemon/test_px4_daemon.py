@@ -1,0 +1,138 @@
+"""flyer's daemon flies the PX4 personality end to end, as with a PX4 SITL in the field
+(configs/px4-sitl.yaml with `vehicle.link: sim`, `sim.autopilot: px4`): the safety pilot
+arms, takes off (AUTO.TAKEOFF) and switches to OFFBOARD from its ground station; flyer
+streams before OFFBOARD, steers in it, and stops steering at once when the pilot takes
+over (AUTO.LOITER). Asserted on what the vehicle received."""
+
+import asyncio
+import contextlib
+import copy
+import math
+
+import yaml
+from conftest import FLIGHTS_ROOT, ROOT
+from pymavlink.dialects.v20 import ardupilotmega as mav
+
+from flyer.config import config_from_data
+from flyer.daemon import Daemon, Phase
+from flyer.sim.px4 import Px4Mode, Px4SimVehicle
+
+PX4_SITL = yaml.safe_load((ROOT / "configs" / "px4-sitl.yaml").read_text())
+TAKEOFF_ALT_M = 25.0
+
+
+def px4_config():
+    data = copy.deepcopy(PX4_SITL)
+    data["vehicle"]["link"] = "sim"  # the embedded vehicle in place of PX4's SITL
+    # flyer's profile: an INT32 (Hold on offboard loss), written bytewise, restored on exit
+    data["vehicle"]["params"] = {"COM_OBL_RC_ACT": 5}
+    data["sim"] = {"autopilot": "px4", "ekf_ready_s": 0.6, "params": {
+        "MIS_TAKEOFF_ALT": TAKEOFF_ALT_M, "MPC_TKO_SPEED": 5.0, "COM_SPOOLUP_TIME": 0.2}}
+    data["records"] = {"enabled": True, "root": str(FLIGHTS_ROOT[0])}
+    data["logging"] = {"status_interval_s": 0.5}
+    return config_from_data(data)
+
+
+async def until(pred, timeout_s, what, task):
+    loop = asyncio.get_running_loop()
+    end = loop.time() + timeout_s
+    while not pred():
+        if task.done():
+            task.result()
+            raise AssertionError(f"daemon ended before {what}")
+        if loop.time() > end:
+            raise AssertionError(f"{what} not reached within {timeout_s} s")
+        await asyncio.sleep(0.02)
+
+
+def command_time(vehicle, result_index):
+    return vehicle.commands[result_index].t_rx_s
+
+
+def moving(r) -> bool:
+    return math.hypot(r.vx_mps, r.vy_mps) > 0.5 or abs(r.vz_mps) > 0.5 or (
+        abs(r.yaw_rate_rps) > 0.01)
+
+
+async def test_flyer_flies_px4_offboard_and_hands_back_at_once():
+    cfg = px4_config()
+    daemon = Daemon(cfg)
+    stop = asyncio.Event()
+    task = asyncio.create_task(daemon.run(stop))
+    try:
+        await until(lambda: daemon.sim is not None, 5, "the simulated vehicle", task)
+        vehicle = daemon.sim
+        assert isinstance(vehicle, Px4SimVehicle)
+        await until(lambda: daemon.params is not None and daemon.params.ready.is_set(), 15,
+                    "the limits read and the profile set", task)
+        assert vehicle.px4_params["COM_OBL_RC_ACT"] == 5  # flyer's INT32, by its bytes
+
+        # the safety pilot, from its ground station: arm, AUTO.TAKEOFF to 25 m
+        arm = mav.MAV_CMD_COMPONENT_ARM_DISARM
+        await until(lambda: vehicle.ekf_ready(), 5, "position estimate", task)
+        assert vehicle.qgc_command(arm, 1.0) == mav.MAV_RESULT_ACCEPTED
+        assert vehicle.qgc_set_mode(Px4Mode.AUTO_TAKEOFF) == mav.MAV_RESULT_ACCEPTED
+        await until(lambda: vehicle.mode is Px4Mode.AUTO_LOITER, 20, "takeoff, then Hold",
+                    task)
+        assert vehicle.truth().altitude_m > TAKEOFF_ALT_M - 0.5
+        assert daemon.phase == Phase.HOLD  # not flyer's to steer yet
+
+        # OFFBOARD, as the pilot switches: PX4 takes it only with the stream already there
+        assert vehicle.qgc_set_mode(Px4Mode.OFFBOARD) == mav.MAV_RESULT_ACCEPTED
+        t_offboard = vehicle.commands[-1].t_rx_s
+        assert vehicle.offboard_refusals == 0
+        await until(lambda: daemon.phase == Phase.STEER, 5, "steering", task)
+        await until(lambda: sum(r.obeyed and moving(r) for r in vehicle.setpoints) > 150,
+                    20, "5 s of steering", task)
+        t_steer_end = vehicle.truth().t_s
+        speed_before = math.hypot(vehicle.truth().vn_mps, vehicle.truth().ve_mps)
+
+        # the takeover: Hold from the pilot's ground station
+        assert vehicle.qgc_set_mode(Px4Mode.AUTO_LOITER) == mav.MAV_RESULT_ACCEPTED
+        t_switch = vehicle.commands[-1].t_rx_s
+        await until(lambda: daemon.phase == Phase.HOLD, 5, "flyer's hold", task)
+        await until(lambda: vehicle.truth().t_s - t_switch > 2.0, 10, "2 s in Hold", task)
+        speed_after = math.hypot(vehicle.truth().vn_mps, vehicle.truth().ve_mps)
+        summary_task = task
+        stop.set()
+        summary = await asyncio.wait_for(summary_task, 30)
+    finally:
+        stop.set()
+        with contextlib.suppress(Exception):
+            await asyncio.wait_for(task, 10)
+
+    setpoints = list(vehicle.setpoints)
+    before = [r for r in setpoints if r.t_rx_s < t_offboard]
+    # setpoints before OFFBOARD: velocity + yaw rate in the semi-body frame, a stream
+    # (PX4 needs it: COM_OF_LOSS_T 1 s), none obeyed outside OFFBOARD, all holds
+    assert len(before) > 30
+    assert {(r.frame, r.type_mask) for r in setpoints} == {(8, 1479)}
+    assert all(r.outcome == "not_offboard" and not moving(r) for r in before)
+    gaps = [b.t_rx_s - a.t_rx_s for a, b in zip(before[-30:], before[-29:], strict=False)]
+    assert max(gaps) < 1.0  # never a second without one: OFFBOARD available throughout
+
+    # steering in OFFBOARD: the person's 12 m/s (MPC_XY_VEL_MAX 12 leaves it), turning
+    steer = [r for r in setpoints if t_offboard <= r.t_rx_s <= t_steer_end and r.obeyed]
+    speeds = [math.sqrt(r.vx_mps**2 + r.vy_mps**2 + r.vz_mps**2) for r in steer if moving(r)]
+    assert len(speeds) > 150 and max(speeds) > 11.5
+    assert any(abs(r.yaw_rate_rps) > 0.05 for r in steer)
+    assert summary["distance_flown_m"] > 50
+    # PX4's own bound on the turn: its tilt (45 deg) leaves the config's 40 deg
+    assert summary["turn_authority"]["max_bank_deg"] == 40.0
+    assert "MPC_ACC_HOR_MAX" not in str(summary["vehicle_limits"])
+
+    # the takeover stops the steering at once: after the switch no setpoint moves the
+    # vehicle; at most the two already on their way before flyer saw the mode
+    after = [r for r in setpoints if r.t_rx_s > t_switch]
+    assert after, "flyer keeps the offboard signal alive with holds"
+    assert not any(r.obeyed for r in after)
+    assert sum(moving(r) for r in after) <= 2
+    assert all(not moving(r) for r in after[2:])
+    # flyer never asked OFFBOARD back; the vehicle holds and slows
+    flyer_modes = [c for c in vehicle.commands if c.t_rx_s > t_switch and c.source_system == 255
+                   and c.command in (mav.MAV_CMD_DO_SET_MODE, mav.MAVLINK_MSG_ID_SET_MODE)]
+    assert flyer_modes == []
+    assert vehicle.mode is Px4Mode.AUTO_LOITER
+    assert speed_after < speed_before - 2.0
+    # the profile went back on exit
+    assert vehicle.px4_params["COM_OBL_RC_ACT"] == 0
