@@ -25,8 +25,11 @@ def register(sub: Any) -> None:
     simv.add_argument("--config", type=Path, default=None, help="config whose sim: section to use")
     simv.add_argument("--duration", type=float, default=None, metavar="SECONDS")
     simv.add_argument("--param", action="append", default=[], metavar="NAME=VALUE",
-                      help="an ArduCopter parameter's value at power-up (repeatable; "
+                      help="a parameter's value at power-up, by the autopilot's name (repeatable; "
                            "over the config's sim.params)")
+    simv.add_argument("--autopilot", choices=("arducopter", "px4"), default=None,
+                      help="whose personality (default: the config's sim.autopilot, "
+                           "arducopter): px4 speaks PX4's modes, OFFBOARD and parameters")
     simv.add_argument("--json-logs", action="store_true")
     simv.set_defaults(handler=cmd_sim_vehicle)
 
@@ -47,6 +50,16 @@ def cmd_sim_vehicle(args: argparse.Namespace) -> int:
         return EXIT_USAGE
     from flyer.sim.params import parse_param_assignment
 
+    if args.autopilot is not None and args.autopilot != cfg.sim.autopilot:
+        if cfg.sim.params:
+            print(f"--autopilot {args.autopilot}: the config's sim.params name "
+                  f"{cfg.sim.autopilot}'s parameters ({', '.join(cfg.sim.params)}); use a "
+                  f"config without them, or --param", file=sys.stderr)
+            return EXIT_USAGE
+        cfg = cfg.model_copy(update={"sim": cfg.sim.model_copy(
+            update={"autopilot": args.autopilot})})
+    if cfg.sim.autopilot == "px4":
+        from flyer.sim.px4_params import parse_px4_assignment as parse_param_assignment
     params: dict[str, float] = {}
     for text in args.param:
         try:

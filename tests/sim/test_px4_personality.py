@@ -8,6 +8,7 @@ import contextlib
 import itertools
 import math
 import struct
+import sys
 
 import pytest
 from pymavlink.dialects.v20 import ardupilotmega as mav
@@ -179,3 +180,38 @@ async def test_land_disarms_and_a_refused_disarm_in_the_air(px4):
     assert (await set_mode(gcs, Px4Mode.AUTO_LAND)).result == mav.MAV_RESULT_ACCEPTED
     await until(lambda: not vehicle.armed, 10.0, "landed and disarmed (COM_DISARM_LAND)")
     assert vehicle.truth().altitude_m < 0.05
+
+
+async def test_sim_vehicle_cli_serves_px4_for_qgc_users():
+    """`flyer sim-vehicle --autopilot px4`: PX4's heartbeat and parameter names on the
+    link; an ArduCopter --param is refused in one line."""
+    import socket
+
+    from flyer.cli import main as cli_main
+
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+    proc = await asyncio.create_subprocess_exec(
+        sys.executable, "-m", "flyer", "sim-vehicle", "--autopilot", "px4", "--link",
+        f"udpin:127.0.0.1:{port}", "--duration", "4", "--param", "MPC_TILTMAX_AIR=35",
+        stdout=asyncio.subprocess.DEVNULL, stderr=asyncio.subprocess.DEVNULL)
+    gcs = Gcs(f"udpout:127.0.0.1:{port}")
+    await gcs.start()
+    try:
+        async def heartbeat():
+            while True:
+                gcs.heartbeat()
+                await asyncio.sleep(0.2)
+
+        beat = asyncio.create_task(heartbeat())
+        hb = await gcs.wait_for("HEARTBEAT", timeout_s=10.0)  # the process starts first
+        assert hb.autopilot == mav.MAV_AUTOPILOT_PX4
+        gcs.ep.send(gcs.ep.mav.param_request_read_encode(1, 1, b"MPC_TILTMAX_AIR", -1))
+        value = await gcs.wait_for("PARAM_VALUE", timeout_s=2.0)
+        assert value.param_value == 35.0
+        beat.cancel()
+    finally:
+        await gcs.stop()
+    assert await asyncio.wait_for(proc.wait(), 20) == 0
+    assert cli_main(["sim-vehicle", "--autopilot", "px4", "--param", "WPNAV_ACCEL=3"]) == 2
