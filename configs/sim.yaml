@@ -150,6 +150,7 @@ records:
   root: flights              # where the folders go
 
 sim:                         # the simulated vehicle, used when vehicle.link is sim
+  autopilot: arducopter      # arducopter | px4: whose rules it follows (configs/px4-sitl.yaml, docs/simulation.md)
   ekf_ready_s: 1             # it refuses to arm for this long after start (s)
   takeoff_refuse_s: 0        # refuses takeoff this long after arming (s); ArduCopter: 0
   velocity_lag_s: 0.35       # the plain lag model only (s); the vehicle and the course fly ArduCopter's control
