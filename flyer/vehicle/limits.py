@@ -16,8 +16,8 @@ the vertical thrust at the hover thrust; `_velocityControl()` then prioritises t
 vertical thrust and leaves the horizontal sqrt(MPC_THR_MAX^2 - thrust_z^2): in level flight
 (thrust_z = MPC_THR_HOVER) a horizontal acceleration of
 g sqrt(MPC_THR_MAX^2 - MPC_THR_HOVER^2) / MPC_THR_HOVER. That is `max_accel_mps2` for PX4;
-MPC_ACC_HOR_MAX is not read: it shapes only the flight tasks and GotoControl (the auto and
-manual modes), never an offboard setpoint. An offboard yaw-rate setpoint is limited by
+MPC_ACC_HOR_MAX is not read: it shapes only the flight tasks (the manual and auto modes),
+never an offboard setpoint. An offboard yaw-rate setpoint is limited by
 MC_YAWRATE_MAX (mc_att_control_main.cpp `setRateLimit`; MPC_YAWRAUTO_MAX is for the auto
 modes), and COM_OF_LOSS_T is its setpoint timeout.
 """
