@@ -452,6 +452,11 @@ class Px4SimVehicle(SimVehicle):
                 self.rejected["param"] += 1
 
     # -------------------------------------------------------------- messages
+    def _on_request_data_stream(self, msg: Any, t: float) -> None:
+        # ArduPilot's stream groups (SRn_): PX4 streams what its link mode sets and what
+        # SET_MESSAGE_INTERVAL asks; a REQUEST_DATA_STREAM changes nothing here
+        self.rejected["request_data_stream"] += 1
+
     def _cmd_set_message_interval(self, p: tuple[float, ...], t: float) -> int:
         if _finite(p[0]) and int(p[0]) not in self._builders:
             return mavlink2.MAV_RESULT_DENIED  # no such stream here (no ArduPilot text)

@@ -303,7 +303,15 @@ def test_defaults_are_the_documented_ones() -> None:
 
 
 def test_the_configs_are_there() -> None:
-    assert {p.name for p in CONFIGS} >= {"sim.yaml", "sim-angular.yaml", "field.yaml"}
+    assert {p.name for p in CONFIGS} >= {"sim.yaml", "sim-angular.yaml", "field.yaml",
+                                         "sitl.yaml", "px4-sitl.yaml"}
+
+
+def test_px4_sitl_is_px4s_offboard_port_with_the_pilot_taking_off() -> None:
+    cfg = load_config(REPO / "configs" / "px4-sitl.yaml")
+    assert cfg.vehicle.link == LinkUrl("udpin", "127.0.0.1", 14540)
+    assert cfg.vehicle.autopilot == "px4"
+    assert cfg.vehicle.auto_takeoff.enabled is False  # the safety pilot arms and takes off
 
 
 @pytest.mark.parametrize("path", CONFIGS, ids=lambda p: p.name)
