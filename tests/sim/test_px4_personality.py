@@ -215,3 +215,47 @@ async def test_sim_vehicle_cli_serves_px4_for_qgc_users():
         await gcs.stop()
     assert await asyncio.wait_for(proc.wait(), 20) == 0
     assert cli_main(["sim-vehicle", "--autopilot", "px4", "--param", "WPNAV_ACCEL=3"]) == 2
+
+
+async def test_hostile_messages_never_break_the_px4_personality(px4):
+    """Every message kind it handles, with random (NaN, huge, negative) fields, while it
+    flies its ticks: counted, never an exception out of a handler or the tick."""
+    import random
+
+    rng = random.Random(23)
+    vehicle, _gcs = await px4()
+    codec = mav.MAVLink(None, srcSystem=255, srcComponent=190)
+    parser = mav.MAVLink(None)
+    floats = [math.nan, math.inf, -math.inf, 0.0, -1.0, 1e30, 3.0, 176.0, 6.0, 21196.0]
+
+    def f() -> float:
+        return rng.choice(floats) if rng.random() < 0.7 else rng.uniform(-1e3, 1e3)
+
+    makers = [
+        lambda: codec.command_long_encode(1, 1, rng.choice(
+            [176, 400, 22, 21, 20, 511, 512, 246, 520, 115, 0, 65535]), 0,
+            *(f() for _ in range(7))),
+        lambda: codec.set_mode_encode(rng.choice([0, 1]), rng.choice([0, 1, 255]),
+                                      rng.randrange(2**32)),
+        lambda: codec.set_position_target_local_ned_encode(
+            0, rng.choice([0, 1]), 1, rng.randrange(256), rng.randrange(65536),
+            *(f() for _ in range(11))),
+        lambda: codec.param_set_encode(1, 1, rng.choice([b"COM_OBL_RC_ACT", b"MPC_XY_P",
+                                                         b"NOPE", b""]), f(),
+                                       rng.randrange(256)),
+        lambda: codec.param_request_read_encode(1, 1, b"MPC_TILTMAX_AIR", rng.randrange(
+            -1, 300)),
+        lambda: codec.request_data_stream_encode(1, 1, rng.randrange(256), 10, 1),
+    ]
+    for i in range(3000):
+        msg = rng.choice(makers)()
+        try:
+            (decoded,) = parser.parse_buffer(msg.pack(codec))
+        except Exception:  # the codec refused to pack (out of range): not the vehicle's
+            continue
+        vehicle._on_message(decoded, vehicle._clock())
+        if i % 20 == 0:
+            await asyncio.sleep(0.005)  # its physics ticks run in between
+    assert vehicle.rejected["handler_error"] == 0
+    assert vehicle.rejected["tick_error"] == 0
+    assert all(math.isfinite(v) for v in (vehicle.truth().north_m, vehicle.truth().down_m))
