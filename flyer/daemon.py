@@ -14,8 +14,6 @@ import contextlib
 import gc
 import math
 import time
-from collections.abc import Callable
-from dataclasses import dataclass, field
 from typing import Any, ClassVar
 
 import structlog
@@ -53,7 +51,8 @@ from flyer.safety.envelope import Fence, fence_push, shape_with_pushes
 from flyer.safety.failsafe import Failsafes
 from flyer.safety.kill_switch import RECENTRE_KEY, RELEASE_KEY, watch_terminal_keys
 from flyer.vehicle.profile import VehicleParams
-from flyer.vehicle.session import RESULT_NAMES, VehicleSession
+from flyer.vehicle.session import VehicleSession
+from flyer.vehicle.takeoff import TakeoffState, auto_takeoff
 
 log = structlog.get_logger("flyer")
 
@@ -82,17 +81,6 @@ FAILSAFE_ACTIONS = {
 # link): flying, where nothing waits on an answer (arming and the takeoff come before).
 TICK_READS_LINK = frozenset({Phase.STEER, Phase.CLIMB})
 TICK_READS_LINK_MIN_HZ = 20.0
-HEARTBEAT_WAIT_S = 2.5  # an accepted mode change or arming shows within a heartbeat or two
-
-
-async def _until(condition: Callable[[], bool], timeout_s: float, poll_s: float = 0.05) -> bool:
-    """Poll `condition` until true or `timeout_s` passes."""
-    end_s = time.monotonic() + timeout_s
-    while not condition():
-        if time.monotonic() >= end_s:
-            return False
-        await asyncio.sleep(poll_s)
-    return True
 
 
 def _signing_counts(codec: Any) -> dict[str, int] | None:
@@ -105,14 +93,6 @@ def _signing_counts(codec: Any) -> dict[str, int] | None:
 
 class _Stop(Exception):
     """Raised inside the TaskGroup to end it when the shutdown event is set."""
-
-
-@dataclass(slots=True)
-class TakeoffState:
-    sent: bool = False  # a takeoff command is in flight or accepted
-    accepted_t_s: float = math.nan
-    done: bool = False
-    refusals: dict[str, int] = field(default_factory=dict)
 
 
 def freeze_startup_objects() -> None:
@@ -272,7 +252,9 @@ class Daemon:
                 if self.view is not None:
                     tg.create_task(self.view.run(), name="view")
                 if self.cfg.vehicle.auto_takeoff.enabled:
-                    tg.create_task(self._auto_takeoff(), name="auto-takeoff")
+                    tg.create_task(auto_takeoff(
+                        session, self.cfg.vehicle.auto_takeoff, self.params.ready, self.takeoff,
+                        on_sending=lambda: self._enter(Phase.TAKEOFF)), name="auto-takeoff")
                 if self._watch_terminal:
                     keys = {
                         self.cfg.safety.kill_key: self.engage_kill,
@@ -770,72 +752,6 @@ class Daemon:
         if not await self.params.apply_profile():
             raise _Stop
         await self.params.watch_reboots()
-
-    async def _auto_takeoff(self) -> None:
-        """Simulation only: GUIDED, arm, take off; retry each refusal, log each reason once."""
-        s = self.session
-        assert s is not None
-        at = self.cfg.vehicle.auto_takeoff
-        await s.first_heartbeat.wait()
-        assert self.params is not None
-        await self.params.ready.wait()  # never arm before the parameter profile holds
-        waited_s = time.monotonic()
-        said_waiting = False
-
-        def refused(what: str, result: int | None) -> None:
-            reason = "no answer" if result is None else RESULT_NAMES.get(result, str(result))
-            key = f"{what}: {reason}"
-            n = self.takeoff.refusals.get(key, 0)
-            self.takeoff.refusals[key] = n + 1
-            if n == 0:
-                log.info("vehicle refused", command=what, result=reason)
-
-        while not self.takeoff.done:
-            if self.takeoff.sent:
-                # Accepted: the tick climbs out. If the vehicle never leaves the ground
-                # or disarms, start again.
-                await asyncio.sleep(0.2)
-                stuck = s.landed and time.monotonic() - self.takeoff.accepted_t_s > 8.0
-                if not s.armed or stuck:
-                    log.warning("takeoff did not happen, retrying", armed=s.armed)
-                    self.takeoff.sent = False
-                continue
-            if not s.in_guided:
-                result = await s.set_guided()
-                if result != mav.MAV_RESULT_ACCEPTED:
-                    refused("GUIDED", result)
-                    await asyncio.sleep(at.retry_interval_s)
-                else:  # the mode shows in the next heartbeat (1 Hz): wait, don't resend
-                    await _until(lambda: s.in_guided, HEARTBEAT_WAIT_S)
-                continue
-            if not s.armed:
-                waited = time.monotonic() - waited_s > at.ready_timeout_s
-                ready = s.ekf_ready or s.prearm_ok or waited
-                if not ready:
-                    if not said_waiting:
-                        log.info("waiting for the vehicle's estimator")
-                        said_waiting = True
-                    await asyncio.sleep(0.2)
-                    continue
-                result = await s.arm()
-                if result != mav.MAV_RESULT_ACCEPTED:
-                    refused("arm", result)
-                    await asyncio.sleep(at.retry_interval_s)
-                else:
-                    await _until(lambda: s.armed, HEARTBEAT_WAIT_S)
-                continue
-            # Pause setpoints before sending: one arriving after the takeoff aborts it.
-            self.takeoff.sent = True
-            self._enter(Phase.TAKEOFF)
-            await asyncio.sleep(0)
-            result = await s.takeoff(at.altitude_m)
-            if result == mav.MAV_RESULT_ACCEPTED:
-                self.takeoff.accepted_t_s = time.monotonic()
-                log.info("takeoff accepted", altitude_m=at.altitude_m)
-            else:
-                self.takeoff.sent = False
-                refused("takeoff", result)
-                await asyncio.sleep(at.retry_interval_s)
 
     async def _status_loop(self) -> None:
         interval_s = self.cfg.logging.status_interval_s
