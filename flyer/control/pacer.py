@@ -20,9 +20,9 @@ newer hands), so a change always finds a token waiting: the burst is earned whil
 hands hold still, and what goes out is always a sample that has just arrived. With
 nothing arriving, a keep-alive deadline
 `period_s` after the last output still runs the step (hands level when the paddles are
-gone, the failsafes' timing, holds). While inputs arrive at about the budget's rate the
-keep-alive waits `slack` periods longer, so it does not fire just before a sample that
-is a little late and take its token. Over any window, outputs <= rate_hz * window + burst.
+gone, the failsafes' timing, holds). While inputs keep arriving the keep-alive waits
+`SLACK` periods longer, so it does not fire just before a sample that is a little late
+and take its token. Over any window, outputs <= rate_hz * window + burst.
 """
 
 from __future__ import annotations
@@ -32,7 +32,11 @@ from dataclasses import dataclass, field
 
 BURST = 3.0  # tokens: one change and two repeats' jitter; 3 setpoints is 0.1 s of 30 Hz
 RESERVE = 1.0  # tokens a repeat leaves for the next change of the hands
-SLACK = 0.25  # periods the keep-alive waits past one while inputs keep arriving
+# periods the keep-alive waits past one while inputs keep arriving: a sample a little
+# late then goes itself instead of a keep-alive with the one before; and at 50 Hz against
+# 30, a repeat skipped for want of a spare token is followed by the next sample, not by a
+# keep-alive of the old one (0.25 measured a p99 of 10.9 ms at 30 Hz paddles)
+SLACK = 1.0
 LIVE_PERIODS = 2.0  # an input within this many periods counts as arriving
 
 

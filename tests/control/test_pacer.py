@@ -89,13 +89,13 @@ def test_with_nothing_arriving_the_keepalive_runs_at_the_rate() -> None:
 
 
 def test_the_stream_never_falls_below_what_the_autopilots_need() -> None:
-    # hands gone mid-flight: the keep-alive carries on at the rate within a period and
-    # a quarter (ArduCopter's GUID_TIMEOUT 3 s, PX4's 2 Hz offboard: far above both)
+    # hands gone mid-flight: the keep-alive carries on at the rate within two periods
+    # (ArduCopter's GUID_TIMEOUT 3 s, PX4's 2 Hz offboard: far above both)
     s = Stream(RATE_HZ, RATE_HZ)
     arrivals = [(k * 0.02, k % 7 == 0) for k in range(100)]  # 2 s, then silence
     out = fly(s, arrivals, 5.0)
     gaps = [b - a for a, b in itertools.pairwise(out)]
-    assert max(gaps) <= 1.25 / RATE_HZ + 1e-9
+    assert max(gaps) <= 2.0 / RATE_HZ + 1e-9
     assert all(g == pytest.approx(1 / RATE_HZ) for g in gaps[-50:])
 
 

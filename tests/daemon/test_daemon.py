@@ -14,10 +14,13 @@ VELOCITY_YAW_RATE = 1479
 
 
 def steering_setpoints(flight, since_s=None):
-    """Setpoints the vehicle took in GUIDED while flying (not the zero holds)."""
+    """Setpoints the vehicle took in GUIDED while flying (not the zero holds), before the
+    daemon's stop (its zeros, as many as the stop's time allows, come after)."""
+    stop_s = flight.daemon.stopped_s
     return [
         r for r in flight.vehicle.setpoints
         if r.outcome == "ok" and (since_s is None or r.t_rx_s >= since_s)
+        and not r.t_rx_s >= stop_s  # NaN: not stopped yet
     ]
 
 
@@ -67,7 +70,7 @@ async def test_takes_off_through_refusals_and_flies_at_speed(fly, make_config, m
     assert {r.type_mask for r in vehicle.setpoints} == {VELOCITY_YAW_RATE}
 
     # Steering above the floor: the commanded speed is v = 12 m/s (Appendix A, eq. 6).
-    steer = steering_setpoints(flight, t_steer + 1.0)[:-4]  # not the stop's zeros
+    steer = steering_setpoints(flight, t_steer + 1.0)
     assert len(steer) > 60
     # (where no safety limit clipped it: descent 4 m/s, climb 6 m/s; NED z is down; and
     # clear of the floor, whose push adds to it: the vehicle's telemetry lags a tick)
@@ -160,7 +163,7 @@ async def test_hands_level_without_a_paddle_source(fly, make_config):
         lambda: len(steering_setpoints(flight, t_steer)) > 20, 5, "steering setpoints"
     )
     await flight.finish()
-    steer = steering_setpoints(flight, t_steer)[:-4]  # the last ones are the stop's zeros
+    steer = steering_setpoints(flight, t_steer)
     assert steer
     for r in steer:
         assert r.vx_mps == pytest.approx(12.0, abs=1e-4)
