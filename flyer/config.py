@@ -469,6 +469,24 @@ class LoggingConfig(_Model):
     status_interval_s: float = Field(1.0, gt=0, le=60)
 
 
+class SimDragConfig(_Model):
+    """Linear drag on the simulated vehicle's airspeed (flyer/sim/air.py): SITL's
+    SIM_Frame `terminal_velocity`, PX4 SIH's g * SIH_MASS / SIH_KDV."""
+
+    # the airspeed at which drag equals the weight; the top airspeed at lean L is
+    # terminal_velocity * tan(L). null: no drag (the calm vehicle of the earlier figures)
+    terminal_velocity_mps: float | None = Field(None, gt=1, le=200)
+
+
+class SimWindConfig(_Model):
+    """Wind at the simulated vehicle, as ArduPilot SITL's SIM_WIND_* (flyer/sim/air.py)."""
+
+    speed_mps: float = Field(0.0, ge=0, le=40)  # SIM_WIND_SPD
+    from_deg: float = Field(180.0, ge=0, le=360)  # SIM_WIND_DIR: where it comes from
+    turbulence_mps: float = Field(0.0, ge=0, le=20)  # SIM_WIND_TURB: gusts' std deviation
+    seed: int = Field(0, ge=0, le=2**32 - 1)  # the gusts' random sequence
+
+
 class RadioConfig(_Model):
     """An emulated SiK radio pair between flyer and the simulated vehicle."""
 
@@ -498,6 +516,10 @@ class SimConfig(_Model):
     carried_north_m: float = Field(35.0, ge=-10_000, le=10_000)
     carried_east_m: float = Field(-20.0, ge=-10_000, le=10_000)
     radio: RadioConfig = Field(default_factory=RadioConfig)
+    # Drag and wind (flyer/sim/air.py): off by default. Wind acts through the drag only
+    # (as in SITL and SIH), so wind without drag moves nothing.
+    drag: SimDragConfig = Field(default_factory=SimDragConfig)
+    wind: SimWindConfig = Field(default_factory=SimWindConfig)
     # MAVLink 2 signing key the vehicle holds at power-up (as after SETUP_SIGNING): then it
     # signs what it sends and drops what is unsigned (flyer/sim/signing.py); null: none.
     signing_key_file: KeyFile | None = None

@@ -28,6 +28,7 @@ import math
 from dataclasses import dataclass
 from enum import Enum
 
+from flyer.sim.air import Air, AirConfig
 from flyer.sim.guided import GuidedController, GuidedLimits, YawShaper
 
 GRAVITY_MPS2 = 9.80665
@@ -121,6 +122,7 @@ class QuadDynamics:
         position_gain_per_s: float = 1.0,
         drag_per_s: float = 0.1,
         guided: GuidedLimits | None = None,
+        air: AirConfig | None = None,
     ) -> None:
         if velocity_lag_s <= 0 or max_accel_mps2 <= 0 or takeoff_speed_mps <= 0:
             raise ValueError("velocity_lag_s, max_accel_mps2 and takeoff_speed_mps must be > 0")
@@ -142,10 +144,15 @@ class QuadDynamics:
         # With `guided`, the air uses ArduCopter's position controller (flyer/sim/guided.py)
         # instead of the first-order lag: the simulated vehicle's mode. Without it, the
         # plain lag model (the course's fast simulation).
+        # Drag on the airspeed, wind and gusts (flyer/sim/air.py), under GUIDED control:
+        # the thrust the controller asks for minus the drag is what the vehicle achieves.
+        # None (still air, no drag): the thrust is the acceleration, as before.
+        self.air: Air | None = Air(air) if air is not None and air.active else None
+        self._thrust_n = self._thrust_e = self._thrust_d = 0.0  # m/s/s, the controller's
         self._guided: GuidedController | None = None
         self._yaw = YawShaper()
         if guided is not None:
-            self._guided = GuidedController(guided)
+            self._guided = GuidedController(guided, integrate=self.air is not None)
             self.max_lean_rad = guided.lean_max_rad
         self.pilot_yaw_rate_rps: float | None = None  # the RC yaw stick, replacing GUIDED's
         self.state = QuadState()
@@ -172,7 +179,7 @@ class QuadDynamics:
     def set_limits(self, limits: GuidedLimits) -> None:
         """New parameter values, taken at once (ArduCopter reads them every loop)."""
         if self._guided is None:
-            self._guided = GuidedController(limits)
+            self._guided = GuidedController(limits, integrate=self.air is not None)
             self._reset_guided()
         else:
             self._guided.limits = limits
@@ -190,6 +197,7 @@ class QuadDynamics:
 
     def _reset_guided(self) -> None:
         s = self.state
+        self._thrust_n, self._thrust_e, self._thrust_d = s.an_mps2, s.ae_mps2, s.ad_mps2
         if self._guided is not None:
             self._guided.reset(s.north_m, s.east_m, s.down_m, s.vn_mps, s.ve_mps, s.vd_mps)
         self._yaw.rate_rps = s.yaw_rate_rps
@@ -345,6 +353,10 @@ class QuadDynamics:
         g = GRAVITY_MPS2
         if self.armed and self._guided is not None:
             an, ae, ad = self._guided_accel(dt_s)
+            if self.air is not None:
+                self.air.step(dt_s, airborne=True)
+                dn_, de_, dd_ = self.air.drag(s.vn_mps, s.ve_mps, s.vd_mps)
+                an, ae, ad = an + dn_, ae + de_, ad + dd_
             self._step_yaw(dt_s)
         elif self.armed:
             vt_n, vt_e, vt_d = self._velocity_target()
@@ -400,14 +412,19 @@ class QuadDynamics:
         tc = max(ctl.limits.input_tc_s, 1e-3)
         alpha = dt_s / (tc + dt_s)
         alpha_d = dt_s / (0.05 + dt_s)
-        return (s.an_mps2 + (cn - s.an_mps2) * alpha, s.ae_mps2 + (ce - s.ae_mps2) * alpha,
-                s.ad_mps2 + (cd - s.ad_mps2) * alpha_d)
+        if self.air is None:  # the thrust is the acceleration
+            self._thrust_n, self._thrust_e, self._thrust_d = s.an_mps2, s.ae_mps2, s.ad_mps2
+        self._thrust_n += (cn - self._thrust_n) * alpha
+        self._thrust_e += (ce - self._thrust_e) * alpha
+        self._thrust_d += (cd - self._thrust_d) * alpha_d
+        return self._thrust_n, self._thrust_e, self._thrust_d
 
     def _sit(self) -> None:
         s = self.state
         s.down_m = 0.0
         s.vn_mps = s.ve_mps = s.vd_mps = 0.0
         s.an_mps2 = s.ae_mps2 = s.ad_mps2 = 0.0
+        self._thrust_n = self._thrust_e = self._thrust_d = 0.0
         s.roll_rad = s.pitch_rad = 0.0
         s.roll_rate_rps = s.pitch_rate_rps = s.yaw_rate_rps = 0.0
 
@@ -467,16 +484,19 @@ class QuadDynamics:
     def _step_attitude(self, dt_s: float) -> None:
         """Tilt as a quad must to produce this acceleration (and to hold speed against drag)."""
         s = self.state
-        k = self.drag_per_s
-        tn = s.an_mps2 + k * s.vn_mps
-        te = s.ae_mps2 + k * s.ve_mps
-        up = max(GRAVITY_MPS2 - s.ad_mps2, 1.0)
+        if self.air is not None and self._guided is not None:  # the thrust, drag included
+            tn, te, td = self._thrust_n, self._thrust_e, self._thrust_d
+        else:  # no drag in the motion: tilt as if a light one were held against
+            k = self.drag_per_s
+            tn, te, td = s.an_mps2 + k * s.vn_mps, s.ae_mps2 + k * s.ve_mps, s.ad_mps2
+        up = max(GRAVITY_MPS2 - td, 1.0)
         cy, sy = math.cos(s.yaw_rad), math.sin(s.yaw_rad)
         forward = tn * cy + te * sy
         right = -tn * sy + te * cy
         lean = self.max_lean_rad
         pitch_target = _clip(-math.atan2(forward, up), -lean, lean)
-        roll_target = _clip(math.atan2(right, up), -lean, lean)
+        # Euler roll after pitch (ZYX): the thrust's right share is tan(roll) / cos(pitch)
+        roll_target = _clip(math.atan2(right * math.cos(pitch_target), up), -lean, lean)
         alpha = dt_s / (self.attitude_lag_s + dt_s)
         roll = s.roll_rad + (roll_target - s.roll_rad) * alpha
         pitch = s.pitch_rad + (pitch_target - s.pitch_rad) * alpha

@@ -81,6 +81,8 @@ class GuidedLimits:
     yaw_slew_rps: float = math.radians(60.0)  # ATC_SLEW_YAW (and ATC_RATE_Y_MAX)
     yaw_accel_rps2: float = math.radians(270.0)  # ATC_ACCEL_Y_MAX
     input_tc_s: float = 0.15  # ATC_INPUT_TC
+    vel_ne_i: float = 1.0  # PSC_VELXY_I (ArduCopter's default)
+    vel_ne_imax_mps2: float = 10.0  # PSC_VELXY_IMAX (1000 cm/s/s)
     cap_speed: bool = False
 
     @classmethod
@@ -238,6 +240,7 @@ class GuidedController:
     """
 
     limits: GuidedLimits
+    integrate: bool = False  # the velocity PID's I term (PSC_VELXY_I): with drag or wind
     pos_n: float = 0.0
     pos_e: float = 0.0
     pos_d: float = 0.0
@@ -257,12 +260,18 @@ class GuidedController:
     vel_err_e: float = 0.0
     vel_err_d: float = 0.0
     lean_limited: bool = False  # the last step's acceleration hit the lean limit
+    int_n: float = 0.0  # the velocity PID's integrator (m/s/s)
+    int_e: float = 0.0
+
+    def _update_i(self, dt: float) -> None:
+        _update_i_2d(self, dt)
 
     def reset(self, n: float, e: float, d: float, vn: float, ve: float, vd: float) -> None:
         self.pos_n, self.pos_e, self.pos_d = n, e, d
         self.vel_n, self.vel_e, self.vel_d = vn, ve, vd
         self.acc_n = self.acc_e = self.acc_d = 0.0
         self.limit_n = self.limit_e = self.limit_d = 0.0
+        self.int_n = self.int_e = 0.0
 
     def _advance_path(self, dt: float) -> None:
         """update_pos_vel_accel_xy / update_pos_vel_accel with the limit vectors."""
@@ -332,8 +341,10 @@ class GuidedController:
         cvn, cve = sqrt_controller_xy(pen, pee, lim.pos_ne_p, a_max, dt)
         vtn, vte = self.vel_n + cvn, self.vel_e + cve
         self.vel_err_n, self.vel_err_e = vtn - vn, vte - ve
-        an = lim.vel_ne_p * self.vel_err_n + self.acc_n
-        ae = lim.vel_ne_p * self.vel_err_e + self.acc_e
+        if self.integrate:
+            self._update_i(dt)
+        an = lim.vel_ne_p * self.vel_err_n + self.int_n + self.acc_n
+        ae = lim.vel_ne_p * self.vel_err_e + self.int_e + self.acc_e
         a_lean = GRAVITY_MPS2 * math.tan(lim.lean_max_rad)
         an_lim, ae_lim, limited = limit_accel_xy(self.vel_n, self.vel_e, an, ae, a_lean)
         self.limit_n, self.limit_e = (an, ae) if limited else (0.0, 0.0)
@@ -347,6 +358,17 @@ class GuidedController:
         ad_lim = max(-2.0 * GRAVITY_MPS2, min(0.8 * GRAVITY_MPS2, ad))  # thrust range
         self.limit_d = ad if ad_lim != ad else 0.0
         return an_lim, ae_lim, ad_lim
+
+
+def _update_i_2d(ctl: GuidedController, dt: float) -> None:
+    """AC_PID_2D::update_i(): integrate, never longer along the limit, at most IMAX."""
+    lim = ctl.limits
+    dn, de = ctl.vel_err_n * lim.vel_ne_i * dt, ctl.vel_err_e * lim.vel_ne_i * dt
+    before = math.hypot(ctl.int_n, ctl.int_e)
+    n, e = ctl.int_n + dn, ctl.int_e + de
+    if dn * ctl.limit_n + de * ctl.limit_e > 0.0:
+        n, e, _ = _limit_length(n, e, before)
+    ctl.int_n, ctl.int_e, _ = _limit_length(n, e, lim.vel_ne_imax_mps2)
 
 
 def _inv_sqrt_controller(output: float, p: float, d_max: float) -> float:

@@ -43,6 +43,7 @@ from pymavlink.dialects.v20 import ardupilotmega as mavlink2
 from flyer.config import SimConfig
 from flyer.link.mavlink import LinkStats, MavlinkEndpoint, MAVLinkMessage
 from flyer.link.url import LinkUrl
+from flyer.sim.air import AirConfig
 from flyer.sim.dynamics import Guidance, QuadDynamics, QuadState
 from flyer.sim.failsafe import GcsFailsafe
 from flyer.sim.guided import GuidedLimits
@@ -199,6 +200,7 @@ class SimVehicle(TelemetryMixin):
             max_descent_mps=max_descent_mps,
             spool_up_s=TAKEOFF_RAMP_S if spool_up_s is None else spool_up_s,
             guided=GuidedLimits.from_params(self.params, cap_speed=cap_speed),
+            air=AirConfig.from_config(cfg),  # sim.drag, sim.wind (flyer/sim/air.py)
         )
         self._cap_speed = cap_speed
         # The truth frame is NED about where the vehicle stands at start (the config's home).
