@@ -47,6 +47,8 @@ controller:
   deadband_deg: 1            # hand deflection ignored around level (deg)
   rate_gain_dps_per_deg: 3   # angular_velocity mode: deg/s of rate per deg of hand
   rate_lag_s: 0.25           # angular_velocity mode: first-order lag of the rate (s)
+  sustained_speed: true      # the turn's yaw rate from the speed the vehicle holds, not speed_mps
+  tilt_reserve_deg: 0        # lean kept out of the turn for wind (deg)
 
 inputs:
   paddles:
@@ -172,6 +174,13 @@ sim:                         # the simulated vehicle, used when vehicle.link is 
     FENCE_ALT_MAX: 120       # m: at flyer's ceiling (safety.geofence_ceiling_m)
     FENCE_RADIUS: 300        # m: at flyer's fence (safety.geofence_radius_m)
     RTL_ALT: 2500            # cm: returns at 25 m, above flyer's 20 m floor
+  drag:                      # linear drag on the airspeed (SITL's SIM_Frame, PX4 SIH)
+    terminal_velocity_mps: null  # airspeed where drag equals weight (m/s); top speed vt*tan(lean); null: none
+  wind:                      # as ArduPilot SITL's SIM_WIND_*; acts through the drag
+    speed_mps: 0             # SIM_WIND_SPD (m/s)
+    from_deg: 180            # SIM_WIND_DIR: where it comes from (deg)
+    turbulence_mps: 0        # SIM_WIND_TURB: the gusts' standard deviation (m/s)
+    seed: 0                  # the gusts' random sequence
   radio:                     # an emulated SiK radio between flyer and the vehicle
     enabled: false
     baud: 57600              # serial rate at each end

@@ -263,6 +263,11 @@ class ControllerConfig(_Model):
     deadband_deg: float = Field(1.0, ge=0, le=20)
     rate_gain_dps_per_deg: float = Field(3.0, gt=0, le=100)
     rate_lag_s: float = Field(0.25, ge=0, le=5)
+    # Appendix A's yaw rate g tan(bank) / v from the speed the vehicle holds (measured on
+    # its straight legs, flyer/mapping/sustained.py), not from speed_mps: false flies v
+    sustained_speed: bool = True
+    # lean kept out of the turn authority for wind and gusts (flyer/mapping/authority.py)
+    tilt_reserve_deg: float = Field(0.0, ge=0, le=30)
 
     @field_validator("max_bank_deg")
     @classmethod

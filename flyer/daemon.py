@@ -458,6 +458,12 @@ class Daemon:
                     link = self._tick_link = None
             if self.turn_authority and self.params is not None:
                 controller.authority = self.params.authority  # new after each limits read
+            # the speed the vehicle holds, for the turn's yaw rate (flyer.mapping.sustained)
+            for line in self.flight.sustained.update(s.state(), self.last_command,
+                                                     phase == Phase.STEER):  # fmt: skip
+                log.info(line)
+            if self.cfg.controller.sustained_speed:
+                controller.turn_speed_mps = self.flight.sustained.speed_mps
             out = controller.step(
                 TickInputs(
                     now_s=now_s,
@@ -731,6 +737,7 @@ class Daemon:
             "armed": bool(s and s.armed),
             "alt_m": round(alt, 1) if math.isfinite(alt) else None,
             "speed_mps": round(speed, 1) if math.isfinite(speed) else None,
+            **self.flight.status_fields(),  # sustained_mps, wind_mps, wind_from_deg
             **(s.latency.status() if s else {}),
         }
 

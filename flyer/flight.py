@@ -8,6 +8,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from flyer.mapping.sustained import SustainedSpeed
+from flyer.mapping.wind import WindEstimator
 from flyer.messages import VehicleState
 
 
@@ -24,12 +26,16 @@ class FlightStats:
     # horizontal speed of each new state while steering: 8 bytes a sample, 0.9 MB an hour
     # at 30 Hz (the percentiles need them all)
     _speeds_mps: array = field(default_factory=lambda: array("d"))
+    # the speed the vehicle holds on straight legs (fed by the tick with the command sent)
+    sustained: SustainedSpeed = field(default_factory=SustainedSpeed)
+    wind: WindEstimator = field(default_factory=WindEstimator)  # the wind it fights
 
     def update(self, state: VehicleState, flying: bool) -> None:
         """Fold in `state` if it is new; altitudes count only while `flying`."""
         if state.t_s == self._last_t_s:
             return
         self._last_t_s = state.t_s
+        self.wind.update(state, flying)
         if flying:
             speed = math.hypot(state.vn_mps, state.ve_mps)
             if math.isfinite(speed):
@@ -56,7 +62,14 @@ class FlightStats:
             "min_altitude_m": finite(self.min_altitude_m),
             "max_altitude_m": finite(self.max_altitude_m),
             "speed_mps": self.speed_summary(),
+            "speed_sustained_mps": finite(self.sustained.speed_mps or math.nan),
+            **self.wind.fields(),
         }
+
+    def status_fields(self) -> dict[str, object]:
+        """For the status line: the speed the vehicle holds, the wind it fights."""
+        v = self.sustained.speed_mps
+        return {"sustained_mps": None if v is None else round(v, 1), **self.wind.fields()}
 
     def speed_summary(self) -> dict[str, float | int | None]:
         """speed_mps: horizontal speed while steering, {min, p10, median, samples}."""

@@ -107,6 +107,9 @@ class Controller:
         # What the vehicle can fly (flyer.mapping.authority): speed, bank and pitch within
         # its limits. None: the controller's own constants (a test's switch).
         self.authority: TurnAuthority | None = None
+        # The speed the vehicle holds (flyer.mapping.sustained, fed by the daemon): the
+        # turn's yaw rate g tan(bank) / this, so the flown turn is coordinated. None: speed.
+        self.turn_speed_mps: float | None = None
         self.fence = Fence.INSIDE
         self._phase = Phase.WAITING
 
@@ -154,7 +157,8 @@ class Controller:
                 speed, bank = a.speed_mps, a.max_bank_rad
                 pitch, max_pitch = a.clip_pitch(ref.pitch_rad), a.max_pitch_rad
             cmd = fixed_wing_velocity(
-                ref.roll_rad, pitch, speed, cfg.controller.yaw_gain, bank, max_pitch, now_s
+                ref.roll_rad, pitch, speed, cfg.controller.yaw_gain, bank, max_pitch, now_s,
+                self.turn_speed_mps,
             )
             alt_m = v.relative_alt_m
             if phase == Phase.CLIMB:

@@ -151,6 +151,7 @@ def turn_authority(
     max_bank_rad: float,
     max_pitch_rad: float,
     accel_share: float = ACCEL_SHARE,
+    tilt_reserve_rad: float = 0.0,
 ) -> TurnAuthority:
     """The authority for the controller's constants within `limits` (the effective ones).
 
@@ -183,10 +184,15 @@ def turn_authority(
                            _lift(accel, G_MPS2 * want_tan / share if share else math.inf)))
     lean = limits.max_lean_rad
     lean_v = _limit_value(lean.value)
+    # controller.tilt_reserve_deg: lean kept for wind and gusts, out of the turn's share
+    reserve = _limit_value(tilt_reserve_rad) if math.isfinite(tilt_reserve_rad) else 0.0
     if math.isfinite(lean_v):
+        lean_v = max(0.0, lean_v - reserve)
         need = math.atan(want_tan / share) if share else math.inf
+        source = lean.source if not reserve else (
+            f"{lean.source} less controller.tilt_reserve_deg={math.degrees(reserve):g}")
         candidates.append((share * math.tan(min(lean_v, _MAX_ANGLE_RAD)), lean.knob,
-                           lean.source, _lift(lean, need)))  # fmt: skip
+                           source, _lift(lean, need + reserve)))  # fmt: skip
     # The jerk limit: in a steady turn the acceleration vector (g tan(phi)) rotates at the
     # yaw rate g tan(phi) / v, so the vehicle's shaping must give a jerk of
     # (g tan(phi))^2 / v; ArduCopter's PSC_JERK_XY (5 m/s^3 by default) caps it.
@@ -275,7 +281,7 @@ def vehicle_authority(
     c = cfg.controller
     authority = turn_authority(
         effective, c.speed_mps, c.yaw_gain, math.radians(c.max_bank_deg),
-        math.radians(c.max_pitch_deg),
+        math.radians(c.max_pitch_deg), tilt_reserve_rad=math.radians(c.tilt_reserve_deg),
     )  # fmt: skip
     return VehicleAuthority(vehicle, tuple(missing), effective, authority)
 

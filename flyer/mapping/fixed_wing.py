@@ -36,11 +36,15 @@ def fixed_wing_components(
     yaw_gain: float,
     max_bank_rad: float,
     max_pitch_rad: float,
+    turn_speed_mps: float | None = None,
 ) -> tuple[float, float, float, float]:
     """(vx_mps, vy_mps, vz_up_mps, yaw_rate_rps): the plain-float core.
 
     NaN/inf attitude is flown as level. An unusable speed or gain (not finite, <= 0)
-    gives a hover: no motion is safer than a guessed one.
+    gives a hover: no motion is safer than a guessed one. `turn_speed_mps`: the speed the
+    vehicle really flies (flyer.mapping.sustained), for eq. 5's turn (yaw rate
+    g tan(phi) / turn speed, so the turn it flies is coordinated); the command keeps
+    the length `speed_mps`. None, or unusable: `speed_mps`, as the paper.
     """
     v = speed_mps
     k = yaw_gain
@@ -54,14 +58,17 @@ def fixed_wing_components(
     climb_share = math.tan(theta)  # vz / v, |.| <= 0.95 by the pitch bound
     vz = climb_share * v  # (1)
     v_h = v * math.sqrt(1.0 - climb_share * climb_share)  # sqrt(v^2 - vz^2), no overflow
-    arg = math.tan(phi) * G_MPS2 / v / k  # two divisions: v * k could underflow to 0
+    v_turn = v
+    if turn_speed_mps is not None and math.isfinite(turn_speed_mps) and turn_speed_mps > 0.0:
+        v_turn = min(v, turn_speed_mps)
+    arg = math.tan(phi) * G_MPS2 / v_turn / k  # two divisions: v * k could underflow to 0
     arg = max(-MAX_TURN_ARG_RAD, min(MAX_TURN_ARG_RAD, arg))
     a = math.tan(arg)  # (5): vy / vx
     vy = v_h * a / math.sqrt(1.0 + a * a)  # (7) with the typo fixed: sqrt(1 + A^2)
     side_share = vy / v
     # (8), scaled by v so that no square overflows
     vx = v * math.sqrt(max(0.0, 1.0 - side_share * side_share - climb_share * climb_share))
-    yaw_rate = k * math.atan2(vy, vx)  # (4): g tan(phi) / v while unbounded
+    yaw_rate = k * math.atan2(vy, vx)  # (4): g tan(phi) / v_turn while unbounded
     return vx, vy, vz, yaw_rate
 
 
@@ -73,10 +80,11 @@ def fixed_wing_velocity(
     max_bank_rad: float,
     max_pitch_rad: float,
     t_s: float,
+    turn_speed_mps: float | None = None,
 ) -> VelocityCommand:
     """Appendix A as a VelocityCommand (semi-body frame, z up)."""
     vx, vy, vz, yaw_rate = fixed_wing_components(
-        roll_rad, pitch_rad, speed_mps, yaw_gain, max_bank_rad, max_pitch_rad
+        roll_rad, pitch_rad, speed_mps, yaw_gain, max_bank_rad, max_pitch_rad, turn_speed_mps
     )
     return VelocityCommand(vx, vy, vz, yaw_rate, t_s)
 

@@ -1,0 +1,139 @@
+"""The speed the vehicle holds: what it sustains on straight, level legs against what it
+is sent.
+
+Appendix A's turn is coordinated only at the speed the vehicle really flies: its yaw rate
+g tan(phi) / v turns a velocity of length v_flown with a lateral acceleration of
+v_flown / v * g tan(phi). A vehicle held under the commanded speed by drag or wind (PX4's
+SIH quad, 1 kg with a linear drag of 1 N per m/s, tops out near 9.8 m/s at 45 deg of
+tilt) flies a wider, uncoordinated turn, and the platform, which shows the turn the
+vehicle flies, rolls less than the hands. So the turn takes the yaw rate from the speed
+the vehicle holds (flyer.mapping.fixed_wing's `turn_speed_mps`).
+
+The estimate is slow and robust on purpose: a fast one (the speed of this instant) would
+feed back, since a turn slows the vehicle, a slower vehicle turns faster for the same
+bank, and the faster turn slows it more. It is the median of the last WINDOW samples of
+horizontal speed taken on straight, level legs (yaw rate and climb rate low, the command
+at the same speed for SETTLE_S), SAMPLE_PERIOD_S apart on the vehicle's own clock: a
+window of a fixed length, so no memory grows.
+
+Pure: no clock, no I/O. `update` returns the lines to log (settled, changed, cannot
+reach the commanded speed); the caller logs them.
+"""
+
+from __future__ import annotations
+
+import math
+import statistics
+from collections import deque
+from dataclasses import dataclass
+
+from flyer.messages import VehicleState, VelocityCommand
+
+STRAIGHT_YAW_RATE_RPS = 0.05  # the issue's PX4 legs flew 0.02 rad/s
+LEVEL_CLIMB_MPS = 0.5
+SETTLE_S = 2.0  # straight and level this long before its speed counts (the speed regained)
+SAMPLE_PERIOD_S = 0.2  # vehicle time between samples
+WINDOW = 150  # samples: the last 30 s of straight flight
+MIN_SAMPLES = 15  # 3 s of straight flight before the first estimate
+CHANGE_SHARE = 0.05  # a change of more than 5 % is said again
+SHORT_SHARE = 0.97  # under 97 % of the commanded speed: it cannot reach it
+_COMMAND_STEADY_SHARE = 0.02  # the commanded speed moved by less than this share
+
+
+@dataclass(frozen=True, slots=True)
+class SustainedEstimate:
+    """The estimate as it is now: None until MIN_SAMPLES straight samples."""
+
+    speed_mps: float | None
+    commanded_mps: float  # the median commanded horizontal speed of the same samples
+    samples: int
+
+
+class SustainedSpeed:
+    """Fed each tick with the vehicle's newest state and the last command sent."""
+
+    def __init__(self, *, window: int = WINDOW, min_samples: int = MIN_SAMPLES) -> None:
+        self._speeds: deque[float] = deque(maxlen=window)
+        self._commanded: deque[float] = deque(maxlen=window)
+        self._min_samples = max(1, min(min_samples, window))
+        self._last_state_t_s = -math.inf
+        self._last_sample_t_s = -math.inf
+        self._straight_since_s: float | None = None
+        self._leg_command_mps = math.nan
+        self._said_mps: float | None = None  # the value last logged
+        self._said_short = False
+        self.speed_mps: float | None = None  # the estimate (m/s), None until settled
+
+    @property
+    def estimate(self) -> SustainedEstimate:
+        commanded = statistics.median(self._commanded) if self._commanded else math.nan
+        return SustainedEstimate(self.speed_mps, commanded, len(self._speeds))
+
+    def turn_speed_mps(self, commanded_mps: float) -> float | None:
+        """The speed for the turn's yaw rate: the estimate, never above the command."""
+        if self.speed_mps is None or not (commanded_mps > 0.0):
+            return None
+        return min(commanded_mps, self.speed_mps)
+
+    def update(
+        self, state: VehicleState, command: VelocityCommand | None, steering: bool
+    ) -> list[str]:
+        """Fold in `state` if it is new; the lines to log (usually none)."""
+        if state.t_s == self._last_state_t_s:
+            return []
+        self._last_state_t_s = t_s = state.t_s
+        speed = math.hypot(state.vn_mps, state.ve_mps)
+        commanded = math.hypot(command.vx_mps, command.vy_mps) if command is not None else 0.0
+        straight = (
+            steering
+            and commanded > 0.5
+            and math.isfinite(speed)
+            and abs(state.yaw_rate_rps) < STRAIGHT_YAW_RATE_RPS
+            and abs(state.vd_mps) < LEVEL_CLIMB_MPS
+            and command is not None
+            and abs(command.yaw_rate_rps) < STRAIGHT_YAW_RATE_RPS
+            and abs(command.vz_up_mps) < LEVEL_CLIMB_MPS
+        )
+        if straight and self._straight_since_s is not None and not (
+            abs(commanded - self._leg_command_mps) <= _COMMAND_STEADY_SHARE * commanded
+        ):
+            straight = False  # the command's speed changed: a new leg
+        if not straight:
+            self._straight_since_s = None
+            return []
+        if self._straight_since_s is None:
+            self._straight_since_s, self._leg_command_mps = t_s, commanded
+            return []
+        if t_s - self._straight_since_s < SETTLE_S or t_s - self._last_sample_t_s < SAMPLE_PERIOD_S:
+            return []
+        self._last_sample_t_s = t_s
+        self._speeds.append(speed)
+        self._commanded.append(commanded)
+        if len(self._speeds) < self._min_samples:
+            return []
+        self.speed_mps = statistics.median(self._speeds)
+        return self._news()
+
+    def _news(self) -> list[str]:
+        v = self.speed_mps
+        assert v is not None
+        lines = []
+        said = self._said_mps
+        commanded = statistics.median(self._commanded)
+        if said is None or abs(v - said) > CHANGE_SHARE * said:
+            what = "settled" if said is None else f"changed from {said:.1f}"
+            lines.append(f"sustained speed {what}: the vehicle holds {v:.1f} m/s on straight "
+                         f"legs, sent {commanded:.1f}; the turn's yaw rate is taken at "
+                         f"{min(v, commanded):.1f} m/s")  # fmt: skip
+            self._said_mps = v
+        short = v < SHORT_SHARE * commanded
+        if short and not self._said_short:
+            lines.append(f"the vehicle cannot reach controller.speed_mps: it holds {v:.1f} "
+                         f"m/s of the {commanded:.1f} sent (drag, wind or its lean limit)")
+        elif not short and self._said_short:
+            lines.append(f"the vehicle reaches the commanded speed again: {v:.1f} m/s")
+        self._said_short = short
+        return lines
+
+
+__all__ = ["SustainedEstimate", "SustainedSpeed"]

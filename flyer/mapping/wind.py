@@ -1,0 +1,121 @@
+"""The wind the vehicle fights, from its tilt against its acceleration.
+
+A multicopter leans to accelerate and to hold its airspeed against drag: its thrust's
+horizontal part, per unit mass, is f = a + k (v - w), with a its acceleration, v its
+ground velocity, w the wind and k its drag per second (linear drag, as ArduPilot SITL's
+SIM_Frame and PX4 SIH model it: flyer/sim/air.py). The thrust's direction is the
+attitude: with roll phi, pitch theta, yaw psi (ZYX) and the vertical balanced,
+T = g / (cos theta cos phi) and
+
+    f_n = -T (cos psi sin theta cos phi + sin psi sin phi)
+    f_e = -T (sin psi sin theta cos phi - cos psi sin phi)
+
+So y = f - a = k v + c with c = -k w, linear in v: a least-squares fit of k, c_n, c_e
+over the flight (exponentially forgotten sums, time constant FORGET_S; seven numbers,
+no memory that grows) gives the drag and the wind w = -c / k. It needs the velocity to
+vary (turns, a figure-8); until it does, and while the fitted drag is not positive,
+there is no estimate. The acceleration is the velocity's difference over DIFF_S.
+
+Where the autopilot sends its own estimate (ArduPilot's WIND, id 168; PX4's WIND_COV),
+that one is better; flyer's link does not decode them yet (docs/mapping.md).
+
+Pure: no clock, no I/O; it takes the vehicle states as they arrive.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import deque
+from dataclasses import dataclass
+
+from flyer.messages import VehicleState
+
+G_MPS2 = 9.81
+FORGET_S = 60.0  # the fit forgets with this time constant (s of vehicle time)
+DIFF_S = 0.3  # the acceleration: the velocity's change over at least this long
+MIN_SPREAD_MPS = 2.0  # the velocity's spread (rms about its mean) the fit needs
+MIN_WEIGHT_S = 10.0  # seconds of flight in the fit before an estimate
+MIN_DRAG_PER_S = 0.02  # a fitted drag below this is no drag: the wind is unobservable
+_MAX_TILT_RAD = math.radians(70.0)  # a state tilted more is no steady flight
+
+
+@dataclass(frozen=True, slots=True)
+class WindEstimate:
+    speed_mps: float
+    from_deg: float  # where it comes from, clockwise from north (as SIM_WIND_DIR, METAR)
+    drag_per_s: float  # the fitted drag k (1/s): g / k is the terminal velocity
+
+
+class WindEstimator:
+    """Fed with each new vehicle state while flying; `estimate` is None until it knows."""
+
+    def __init__(self) -> None:
+        self._recent: deque[tuple[float, float, float]] = deque(maxlen=64)  # t, vn, ve
+        self._last_t_s = -math.inf
+        # the weighted sums of the normal equations: w, vn, ve, |v|^2, y.v, yn, ye
+        self._s = [0.0] * 7
+        self.estimate: WindEstimate | None = None
+
+    def update(self, state: VehicleState, flying: bool) -> None:
+        t = state.t_s
+        if t == self._last_t_s:
+            return
+        dt = t - self._last_t_s
+        self._last_t_s = t
+        values = (state.vn_mps, state.ve_mps, state.roll_rad, state.pitch_rad, state.yaw_rad)
+        if not flying or not all(math.isfinite(x) for x in values) or not dt > 0.0:
+            self._recent.clear()
+            return
+        vn, ve, roll, pitch, yaw = values
+        old = None
+        for sample in self._recent:  # the newest sample at least DIFF_S old
+            if t - sample[0] >= DIFF_S:
+                old = sample
+            else:
+                break
+        self._recent.append((t, vn, ve))
+        while self._recent and t - self._recent[0][0] > 4.0 * DIFF_S:
+            self._recent.popleft()
+        if old is None or abs(roll) > _MAX_TILT_RAD or abs(pitch) > _MAX_TILT_RAD:
+            return
+        span = t - old[0]
+        an, ae = (vn - old[1]) / span, (ve - old[2]) / span
+        mn, me = 0.5 * (vn + old[1]), 0.5 * (ve + old[2])  # the velocity at the mid-point
+        cr, sr, cp, sp = math.cos(roll), math.sin(roll), math.cos(pitch), math.sin(pitch)
+        cy, sy = math.cos(yaw), math.sin(yaw)
+        thrust = G_MPS2 / (cp * cr)
+        fn = -thrust * (cy * sp * cr + sy * sr)
+        fe = -thrust * (sy * sp * cr - cy * sr)
+        yn, ye = fn - an, fe - ae
+        keep = math.exp(-min(dt, FORGET_S) / FORGET_S)
+        w = min(dt, 1.0)  # a sample weighs its share of time (a gap counts at most 1 s)
+        s = self._s
+        for i, x in enumerate((1.0, mn, me, mn * mn + me * me, yn * mn + ye * me, yn, ye)):
+            s[i] = s[i] * keep + w * x
+        self.estimate = self._solve()
+
+    def _solve(self) -> WindEstimate | None:
+        sw, svn, sve, svv, syv, syn, sye = self._s
+        if sw < MIN_WEIGHT_S:
+            return None
+        spread = svv - (svn * svn + sve * sve) / sw  # sw * the velocity's variance
+        if spread < sw * MIN_SPREAD_MPS**2:
+            return None
+        k = (syv - (syn * svn + sye * sve) / sw) / spread
+        if not (k >= MIN_DRAG_PER_S and math.isfinite(k)):
+            return None
+        cn, ce = (syn - k * svn) / sw, (sye - k * sve) / sw
+        wn, we = -cn / k, -ce / k
+        speed = math.hypot(wn, we)
+        from_deg = math.degrees(math.atan2(-we, -wn)) % 360.0
+        return WindEstimate(speed, from_deg, k)
+
+    def fields(self) -> dict[str, float | None]:
+        """wind_mps and wind_from_deg for the status line and the summary."""
+        e = self.estimate
+        if e is None:
+            return {"wind_mps": None, "wind_from_deg": None}
+        return {"wind_mps": round(e.speed_mps, 1), "wind_from_deg": round(e.from_deg) % 360}
+
+
+__all__ = ["WindEstimate", "WindEstimator"]
