@@ -29,12 +29,12 @@ from dataclasses import dataclass
 
 from flyer.messages import VehicleState, VelocityCommand
 
-STRAIGHT_YAW_RATE_RPS = 0.05  # the PX4 legs flew 0.02 rad/s
+STRAIGHT_YAW_RATE_RPS = 0.15  # at the lean limit a turn this slow costs under 1 % of the speed
 LEVEL_CLIMB_MPS = 0.5
-SETTLE_S = 2.0  # straight and level this long before its speed counts (the speed regained)
+SETTLE_S = 1.0  # straight and level this long before its speed counts (the speed regained)
 SAMPLE_PERIOD_S = 0.2  # vehicle time between samples
 WINDOW = 150  # samples: the last 30 s of straight flight
-MIN_SAMPLES = 15  # 3 s of straight flight before the first estimate
+MIN_SAMPLES = 10  # 2 s of straight flight before the first estimate
 CHANGE_SHARE = 0.05  # a change of more than 5 % is said again
 SHORT_SHARE = 0.97  # under 97 % of the commanded speed: it cannot reach it
 _COMMAND_STEADY_SHARE = 0.02  # the commanded speed moved by less than this share

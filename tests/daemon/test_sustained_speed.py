@@ -8,35 +8,44 @@ anything took on the machine's clock.
 """
 
 import asyncio
+import itertools
 import math
+import statistics
+import time
 
 import pytest
 
 from flyer.config import G_MPS2
 from flyer.daemon import Daemon, Phase
 from flyer.link.url import parse_link_url
+from flyer.mapping.hands import paddles_for
+from flyer.messages import PaddleSample
 from flyer.sim.vehicle import SimVehicle
 
 TOP_SPEED_MPS = 9.5  # terminal velocity 9.5 at ANGLE_MAX 45 (the sim profile): 9.5 m/s
-STEADY_BANK_DEG = 2.0  # a bank that moved less than this over the last second is steady
-MIN_BANK_DEG = 8.0
+BANK_DEG = 15.0
+STRAIGHT_S = 12.0  # hands level: the straight leg the sustained speed is measured on
+TURN_S = 20.0  # then a steady bank
+TURN_SETTLE_S = 6.0  # the turn's first seconds (roll-in, the velocity's lag) not judged
 
 
 def _drag_config(make_config, *, sustained: bool):
     return make_config(
         sim={"drag": {"terminal_velocity_mps": TOP_SPEED_MPS}},
         controller={"speed_mps": 12, "sustained_speed": sustained},
-        # long straights between the loops: the legs the sustained speed is measured on
-        inputs={"paddles": {"scripted": {"separation_m": 180, "centre_east_m": 40}}},
+        inputs={"paddles": {"source": "none"}},  # the test's own hands, below
     )
 
 
-async def _fly(cfg, steer_s: float):
+async def _fly(cfg):
+    """Straight and level for STRAIGHT_S, then BANK_DEG for TURN_S, on the vehicle's clock.
+    Returns the summary, the vehicle's track, the commanded banks (monotonic s, rad), the
+    platform's roll while turning, and when the turn began (vehicle s)."""
     vehicle = SimVehicle(cfg.sim, parse_link_url("udpin:127.0.0.1:0"), track_hz=20.0)
     vtask = asyncio.create_task(vehicle.run())
     await asyncio.wait_for(vehicle.ready.wait(), 5)
     daemon = Daemon(cfg, link_url=parse_link_url(f"udpout:127.0.0.1:{vehicle.local_port}"))
-    banks: list[tuple[float, float]] = []  # (monotonic s, the bank the hands commanded)
+    banks: list[tuple[float, float]] = []
     step = daemon.controller.step
 
     def recording_step(x):
@@ -50,79 +59,71 @@ async def _fly(cfg, steer_s: float):
     daemon.controller.step = recording_step
     stop = asyncio.Event()
     task = asyncio.create_task(daemon.run(stop))
+    platform_roll: list[float] = []
     try:
-        for _ in range(1200):  # up to 60 s to take off
+        for _ in range(3000):  # the person's hands at 50 Hz; up to 60 s to take off
             if daemon.phase == Phase.STEER and daemon.takeoff.done:
                 break
             assert not task.done(), task.result()
-            await asyncio.sleep(0.05)
+            daemon.paddles.put(PaddleSample(0.0, 0.0, time.monotonic()), time.monotonic())
+            await asyncio.sleep(0.02)
         t0 = vehicle.truth().t_s
-        while vehicle.truth().t_s - t0 < steer_s:  # the vehicle's own clock
+        left, right = paddles_for(BANK_DEG, 0.0, cfg.controller)
+        while (t := vehicle.truth().t_s - t0) < STRAIGHT_S + TURN_S:  # the vehicle's clock
             assert not task.done(), task.result()
-            await asyncio.sleep(0.2)
+            hands = (0.0, 0.0) if t < STRAIGHT_S else (left, right)
+            now = time.monotonic()
+            daemon.paddles.put(PaddleSample(*hands, now), now)
+            frame = daemon.feedback.fresh(now, 1.0)
+            if t > STRAIGHT_S + TURN_SETTLE_S and frame is not None:
+                platform_roll.append(frame.platform_roll_rad)
+            await asyncio.sleep(0.02)
     finally:
         stop.set()
         summary = await asyncio.wait_for(task, 10)
         vtask.cancel()
-    return summary, list(vehicle.track), banks, t0
+    return summary, list(vehicle.track), banks, platform_roll, t0 + STRAIGHT_S
 
 
-def _bank_at(banks, t_s):
-    """The newest commanded bank at or before t_s (banks are in time order)."""
-    lo, hi = 0, len(banks)
-    while lo < hi:
-        mid = (lo + hi) // 2
-        if banks[mid][0] <= t_s:
-            lo = mid + 1
-        else:
-            hi = mid
-    return banks[lo - 1][1] if lo else math.nan
-
-
-def _turn_ratio(track, banks, since_s):
-    """Measured lateral acceleration over g tan(commanded bank), over the steady turns."""
-    lateral = wanted = 0.0
-    n = 0
-    for prev, here, nxt in zip(track, track[1:], track[2:], strict=False):
-        if here.t_s < since_s or here.landed:
-            continue
-        bank = _bank_at(banks, here.t_s)
-        before = _bank_at(banks, here.t_s - 1.0)
-        if not (abs(math.degrees(bank)) > MIN_BANK_DEG
-                and abs(math.degrees(bank - before)) < STEADY_BANK_DEG):
-            continue
-        dt = nxt.t_s - prev.t_s
-        an, ae = (nxt.vn_mps - prev.vn_mps) / dt, (nxt.ve_mps - prev.ve_mps) / dt
-        v = math.hypot(here.vn_mps, here.ve_mps)
-        lat = (here.vn_mps * ae - here.ve_mps * an) / v  # right positive, as the bank
-        lateral += math.copysign(1.0, bank) * lat
-        wanted += G_MPS2 * math.tan(abs(bank))
-        n += 1
-    assert n > 100, f"only {n} samples in steady turns"
-    return lateral / wanted, n
-
-
-def _straight_speeds(track, since_s):
-    return sorted(math.hypot(s.vn_mps, s.ve_mps) for s in track
-                  if s.t_s > since_s and abs(s.yaw_rate_rps) < 0.05)  # fmt: skip
+def _steady_turn(track, turn_s):
+    """(lateral acceleration from the track's course rate, from its yaw rate, mean speed)
+    over the steady part of the turn."""
+    part = [s for s in track if turn_s + TURN_SETTLE_S <= s.t_s]
+    assert len(part) > 100, len(part)
+    course = 0.0
+    for a, b in itertools.pairwise(part):
+        course += math.remainder(math.atan2(b.ve_mps, b.vn_mps) - math.atan2(a.ve_mps, a.vn_mps),
+                                 math.tau)  # fmt: skip
+    span = part[-1].t_s - part[0].t_s
+    v = statistics.fmean(math.hypot(s.vn_mps, s.ve_mps) for s in part)
+    yaw_rate = statistics.fmean(s.yaw_rate_rps for s in part)
+    return v * course / span, v * yaw_rate, v
 
 
 @pytest.mark.parametrize("sustained", [True, False])
 async def test_the_turn_is_coordinated_at_the_speed_the_vehicle_holds(make_config, sustained):
     cfg = _drag_config(make_config, sustained=sustained)
-    summary, track, banks, t0 = await _fly(cfg, steer_s=70.0)
+    summary, track, banks, platform_roll, turn_s = await _fly(cfg)
     held = summary["speed_sustained_mps"]
-    straight = _straight_speeds(track, t0 + 10.0)
+    straight = sorted(math.hypot(s.vn_mps, s.ve_mps) for s in track
+                      if turn_s - 5.0 <= s.t_s < turn_s)  # fmt: skip
     flown = straight[len(straight) // 2]
     assert held is not None, summary
     # the speed the vehicle holds, measured either way (the switch only decides the turn)
     assert abs(held - flown) <= 0.05 * flown, (held, flown)
     assert flown < 0.85 * cfg.controller.speed_mps  # the drag binds: 9.5 of the 12 sent
-    ratio, n = _turn_ratio(track, banks, t0 + 10.0)
-    print(f"sustained {sustained}: held {held} m/s, straight median {flown:.2f}, "
-          f"lateral / g tan(bank) {ratio:.3f} over {n} samples, speed {summary['speed_mps']}")
+    bank = statistics.fmean(b for t, b in banks if t > banks[-1][0] - TURN_S + TURN_SETTLE_S)
+    assert abs(math.degrees(bank) - BANK_DEG) < 0.5
+    wanted = G_MPS2 * math.tan(bank)
+    lateral, nose, v_turn = _steady_turn(track, turn_s)
+    roll = statistics.fmean(platform_roll)
+    print(f"sustained {sustained}: held {held} m/s, straight {flown:.2f}, turn {v_turn:.2f}; "
+          f"lateral / g tan(bank) {lateral / wanted:.3f} (nose {nose / wanted:.3f}), "
+          f"platform roll {math.degrees(roll):.1f} deg for a bank of {math.degrees(bank):.1f}")
     if sustained:
-        assert abs(ratio - 1.0) <= 0.10
-    else:  # the paper's v = 12: the turn is off by about the speed ratio 9.5 / 12
-        assert ratio < 0.90
-        assert abs(ratio - flown / cfg.controller.speed_mps) < 0.08
+        assert abs(lateral / wanted - 1.0) <= 0.10
+        assert abs(math.tan(roll) / math.tan(bank) - 1.0) <= 0.10  # the person feels it
+    else:  # the paper's v = 12: the turn is off by about the speed ratio
+        ratio = v_turn / cfg.controller.speed_mps
+        assert lateral / wanted < 0.85
+        assert abs(lateral / wanted - ratio) < 0.05
