@@ -463,7 +463,7 @@ class Daemon:
                                                      phase == Phase.STEER):  # fmt: skip
                 log.info(line)
             if self.cfg.controller.sustained_speed:
-                controller.turn_speed_mps = self.flight.sustained.speed_mps
+                controller.turn_speed_mps = self.flight.turn_speed_mps(s.state())
             out = controller.step(
                 TickInputs(
                     now_s=now_s,

@@ -66,6 +66,12 @@ class FlightStats:
             **self.wind.fields(),
         }
 
+    def turn_speed_mps(self, state: VehicleState) -> float | None:
+        """The speed the vehicle holds along its course now, for the turn's yaw rate."""
+        w = self.wind.estimate
+        return self.sustained.turn_speed_at(state.vn_mps, state.ve_mps,
+                                            w.north_mps if w else None, w.east_mps if w else None)
+
     def status_fields(self) -> dict[str, object]:
         """For the status line: the speed the vehicle holds, the wind it fights."""
         v = self.sustained.speed_mps

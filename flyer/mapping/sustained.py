@@ -16,6 +16,14 @@ horizontal speed taken on straight, level legs (yaw rate and climb rate low, the
 at the same speed for SETTLE_S), SAMPLE_PERIOD_S apart on the vehicle's own clock: a
 window of a fixed length, so no memory grows.
 
+In wind the speed over the ground depends on the heading: upwind the airframe's top
+airspeed less the wind, downwind the command. Given the wind (flyer.mapping.wind), the
+straight samples that fell short of the command say the top airspeed (the median of
+|v - w| over them), and `turn_speed_at` gives the speed it can hold along a course:
+u.w + sqrt(va^2 - (u x w)^2). Without a wind, or with no sample short of the command, it
+is the one median. These samples come from straight legs too: the turn's own speed never
+feeds back into its yaw rate.
+
 Pure: no clock, no I/O. `update` returns the lines to log (settled, changed, cannot
 reach the commanded speed); the caller logs them.
 """
@@ -38,6 +46,8 @@ MIN_SAMPLES = 10  # 2 s of straight flight before the first estimate
 CHANGE_SHARE = 0.05  # a change of more than 5 % is said again
 SHORT_SHARE = 0.97  # under 97 % of the commanded speed: it cannot reach it
 _COMMAND_STEADY_SHARE = 0.02  # the commanded speed moved by less than this share
+MIN_TURN_SPEED_MPS = 2.0  # slower along a course (a headwind above the top airspeed): this
+_MIN_COURSE_SPEED_MPS = 2.0  # below this the course is noise: the one median
 
 
 @dataclass(frozen=True, slots=True)
@@ -55,6 +65,10 @@ class SustainedSpeed:
     def __init__(self, *, window: int = WINDOW, min_samples: int = MIN_SAMPLES) -> None:
         self._speeds: deque[float] = deque(maxlen=window)
         self._commanded: deque[float] = deque(maxlen=window)
+        # ground velocity (n, e) of the straight samples short of the command: the top
+        # airspeed, once the wind is known
+        self._short: deque[tuple[float, float]] = deque(maxlen=window)
+        self._air_cache: tuple[float, float, float] | None = None  # wind n, e, top airspeed
         self._min_samples = max(1, min(min_samples, window))
         self._last_state_t_s = -math.inf
         self._last_sample_t_s = -math.inf
@@ -74,6 +88,35 @@ class SustainedSpeed:
         if self.speed_mps is None or not (commanded_mps > 0.0):
             return None
         return min(commanded_mps, self.speed_mps)
+
+    def turn_speed_at(
+        self, vn_mps: float, ve_mps: float, wind_n_mps: float | None, wind_e_mps: float | None
+    ) -> float | None:
+        """The speed for the turn's yaw rate along the course of (vn, ve): the one median,
+        or, with the wind known and samples short of the command, the speed the top
+        airspeed gives along that course. None until settled (the caller caps it at the
+        command)."""
+        v = self.speed_mps
+        if v is None or wind_n_mps is None or wind_e_mps is None:
+            return v
+        if len(self._short) < self._min_samples:
+            return v  # it reaches the command on its straight legs
+        speed = math.hypot(vn_mps, ve_mps)
+        if not (math.isfinite(speed) and speed > _MIN_COURSE_SPEED_MPS):
+            return v
+        va = self._top_airspeed(wind_n_mps, wind_e_mps)
+        un, ue = vn_mps / speed, ve_mps / speed
+        along = un * wind_n_mps + ue * wind_e_mps
+        cross = un * wind_e_mps - ue * wind_n_mps
+        ground = along + math.sqrt(max(va * va - cross * cross, 0.0))
+        return max(ground, MIN_TURN_SPEED_MPS)
+
+    def _top_airspeed(self, wn: float, we: float) -> float:
+        c = self._air_cache
+        if c is None or math.hypot(c[0] - wn, c[1] - we) > 0.2:
+            va = statistics.median(math.hypot(n - wn, e - we) for n, e in self._short)
+            self._air_cache = c = (wn, we, va)
+        return c[2]
 
     def update(
         self, state: VehicleState, command: VelocityCommand | None, steering: bool
@@ -109,6 +152,9 @@ class SustainedSpeed:
         self._last_sample_t_s = t_s
         self._speeds.append(speed)
         self._commanded.append(commanded)
+        if speed < SHORT_SHARE * commanded:
+            self._short.append((state.vn_mps, state.ve_mps))
+            self._air_cache = None
         if len(self._speeds) < self._min_samples:
             return []
         self.speed_mps = statistics.median(self._speeds)

@@ -41,6 +41,8 @@ _MAX_TILT_RAD = math.radians(70.0)  # a state tilted more is no steady flight
 
 @dataclass(frozen=True, slots=True)
 class WindEstimate:
+    north_mps: float  # the air's own velocity, NED: where it blows to
+    east_mps: float
     speed_mps: float
     from_deg: float  # where it comes from, clockwise from north (as SIM_WIND_DIR, METAR)
     drag_per_s: float  # the fitted drag k (1/s): g / k is the terminal velocity
@@ -108,7 +110,7 @@ class WindEstimator:
         wn, we = -cn / k, -ce / k
         speed = math.hypot(wn, we)
         from_deg = math.degrees(math.atan2(-we, -wn)) % 360.0
-        return WindEstimate(speed, from_deg, k)
+        return WindEstimate(wn, we, speed, from_deg, k)
 
     def fields(self) -> dict[str, float | None]:
         """wind_mps and wind_from_deg for the status line and the summary."""

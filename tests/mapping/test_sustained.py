@@ -80,3 +80,23 @@ def test_the_turn_at_the_sustained_speed_is_the_coordinated_one():
     assert fixed_wing_components(*args, turn_speed_mps=20.0)[3] == r12
     for bad in (math.nan, 0.0, -3.0, math.inf):
         assert fixed_wing_components(*args, turn_speed_mps=bad)[3] == r12
+
+
+def test_in_wind_the_turn_speed_follows_the_course():
+    """Top airspeed 15, wind 8 from the north: upwind 7 over the ground, downwind it makes
+    the command, across sqrt(15^2 - 8^2) = 12.7."""
+    est = SustainedSpeed()
+    wind_n, wind_e = -8.0, 0.0  # the air moves south
+    for i in range(600):  # straight legs north, short of the 12 sent
+        t = i / 30
+        est.update(VehicleState(t, t, 4, "GUIDED", True, False, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0,
+                                -25.0, 7.0, 0.0, 0.0, 25.0, 7.0), _sent(12.0), True)  # fmt: skip
+    assert abs(est.speed_mps - 7.0) < 1e-9
+    assert est.turn_speed_at(10.0, 0.0, None, None) == 7.0  # no wind known: the median
+    assert abs(est.turn_speed_at(10.0, 0.0, wind_n, wind_e) - 7.0) < 1e-9  # upwind
+    assert est.turn_speed_at(-10.0, 0.0, wind_n, wind_e) > 12.0  # downwind: capped by the caller
+    assert abs(est.turn_speed_at(0.0, 10.0, wind_n, wind_e) - math.sqrt(15**2 - 8**2)) < 1e-9
+    assert est.turn_speed_at(0.5, 0.0, wind_n, wind_e) == 7.0  # no course at 0.5 m/s
+    reached = SustainedSpeed()  # a vehicle that makes its command: the one median
+    _fly(reached, 0.0, 20.0, 12.0)
+    assert reached.turn_speed_at(-10.0, 0.0, wind_n, wind_e) == 12.0
