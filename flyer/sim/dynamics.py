@@ -9,6 +9,9 @@ The velocity the vehicle achieves follows its target through a first-order lag
 (`velocity_lag_s`) whose acceleration is limited to `max_accel_mps2`; roll and pitch are
 derived from the acceleration (a quad tilts to accelerate and to hold speed against
 drag), smoothed by `attitude_lag_s`. They are what the attitude telemetry reports.
+With `air` (flyer/sim/air.py: linear drag on the airspeed, wind, SITL's gusts) the GUIDED
+controller's acceleration is the thrust's, the drag takes its share of it, and the tilt
+is the thrust's: a top speed at the lean limit, and wind that costs speed upwind.
 
 Guidance, as ArduCopter's GUIDED submodes and LAND do it:
 - GROUND: sitting (disarmed, or armed with motors at ground idle).
@@ -141,14 +144,14 @@ class QuadDynamics:
         self.position_gain_per_s = position_gain_per_s
         self.drag_per_s = drag_per_s
 
-        # With `guided`, the air uses ArduCopter's position controller (flyer/sim/guided.py)
-        # instead of the first-order lag: the simulated vehicle's mode. Without it, the
-        # plain lag model (the course's fast simulation).
         # Drag on the airspeed, wind and gusts (flyer/sim/air.py), under GUIDED control:
         # the thrust the controller asks for minus the drag is what the vehicle achieves.
         # None (still air, no drag): the thrust is the acceleration, as before.
         self.air: Air | None = Air(air) if air is not None and air.active else None
         self._thrust_n = self._thrust_e = self._thrust_d = 0.0  # m/s/s, the controller's
+        # With `guided`, the air uses ArduCopter's position controller (flyer/sim/guided.py)
+        # instead of the first-order lag: the simulated vehicle's mode. Without it, the
+        # plain lag model (the course's fast simulation).
         self._guided: GuidedController | None = None
         self._yaw = YawShaper()
         if guided is not None:

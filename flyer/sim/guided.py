@@ -263,9 +263,6 @@ class GuidedController:
     int_n: float = 0.0  # the velocity PID's integrator (m/s/s)
     int_e: float = 0.0
 
-    def _update_i(self, dt: float) -> None:
-        _update_i_2d(self, dt)
-
     def reset(self, n: float, e: float, d: float, vn: float, ve: float, vd: float) -> None:
         self.pos_n, self.pos_e, self.pos_d = n, e, d
         self.vel_n, self.vel_e, self.vel_d = vn, ve, vd
@@ -342,7 +339,7 @@ class GuidedController:
         vtn, vte = self.vel_n + cvn, self.vel_e + cve
         self.vel_err_n, self.vel_err_e = vtn - vn, vte - ve
         if self.integrate:
-            self._update_i(dt)
+            _update_i_2d(self, dt)
         an = lim.vel_ne_p * self.vel_err_n + self.int_n + self.acc_n
         ae = lim.vel_ne_p * self.vel_err_e + self.int_e + self.acc_e
         a_lean = GRAVITY_MPS2 * math.tan(lim.lean_max_rad)
