@@ -83,7 +83,9 @@ async def test_stock_parameters_with_turn_authority_fly_wider_turns_not_stalls(m
 async def test_without_turn_authority_the_strict_vehicle_stalls(make_config, authority):
     # The proof that the simulated vehicle is strict: the paper's constants at stock
     # parameters, as flyer flew them before the authority, brake at every loop end.
-    cfg = _stock(make_config())
+    # (and before the sustained speed, which takes the turn at the speed flown: 20 % here
+    # with it against 21 % without, at the bar)
+    cfg = _stock(make_config(controller={"sustained_speed": False}))
     # a minute of the figure-8, as the issue measured ArduCopter's SITL
     _summary, speeds = await _fly(cfg, turn_authority=authority, steer_s=55.0)
     half = cfg.controller.speed_mps / 2
