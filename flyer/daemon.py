@@ -589,6 +589,12 @@ class Daemon:
         controller = self.controller
         if self.turn_authority and self.params is not None:
             controller.authority = self.params.authority  # new after each limits read
+        # the speed the vehicle holds, for the turn's yaw rate (flyer.mapping.sustained)
+        for line in self.flight.sustained.update(s.state(), self.last_command,
+                                                 phase == Phase.STEER):  # fmt: skip
+            log.info(line)
+        if self.cfg.controller.sustained_speed:
+            controller.turn_speed_mps = self.flight.turn_speed_mps(s.state())
         paddles = self.cfg.inputs.paddles
         out = controller.step(
             TickInputs(
@@ -779,6 +785,7 @@ class Daemon:
             "armed": bool(s and s.armed),
             "alt_m": round(alt, 1) if math.isfinite(alt) else None,
             "speed_mps": round(speed, 1) if math.isfinite(speed) else None,
+            **self.flight.status_fields(),  # sustained_mps, wind_mps, wind_from_deg
             **(s.latency.status() if s else {}),
         }
 
