@@ -555,7 +555,7 @@ def main() -> None:
     # what the tick's wait will be (the daemon decides at its first tick, in this thread)
     one_wake = getattr(Daemon, "ONE_WAKE_DEADLINE", None)
     if one_wake is None:
-        one_wake = getattr(Daemon, "FEW_WAKEUPS", True) and realtime_scheduled()
+        one_wake = getattr(Daemon, "FIXED_TICK", True) and realtime_scheduled()
     loop_name = runtime.loop_factory(args.loop)[1]
     out = runtime.run(lambda: _measure(args), args.loop)
     out["setup"] = {"loop": loop_name, "codec": args.codec, "trigger": args.trigger,

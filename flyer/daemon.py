@@ -567,14 +567,19 @@ class Daemon:
                     # shorter is caught up, so no tick is lost and the rate does not drift.
                     self.tick_overruns += 1
                     deadline = time.monotonic() + period_s
-                if timer is not None:
-                    await timer.wait_until(deadline)
-                else:
-                    await sleep_until(deadline)
+                await self._wait_deadline(timer, deadline)
                 self.tick_lateness.add(time.monotonic() - deadline)
         finally:
             if timer is not None:
                 timer.close()
+
+    async def _wait_deadline(self, timer: DeadlineTimer | None, deadline_s: float) -> None:
+        """The fixed tick's wait (the bench marks a tick's end here): one wake-up on the
+        timerfd, or sleep_until's early one and its fine sleep."""
+        if timer is not None:
+            await timer.wait_until(deadline_s)
+        else:
+            await sleep_until(deadline_s)
 
     # ------------------------------------------------------------- one step
     def _step(self, now_s: float) -> None:

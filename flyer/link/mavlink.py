@@ -530,7 +530,7 @@ class _DatagramSocket:
 
     def set_owned(self, owned: bool) -> bool:
         """Owned: the loop never wakes for this socket, its owner calls `drain_owned()`
-        (the control tick, `Daemon.FEW_WAKEUPS`); each datagram keeps the kernel's own
+        (the fixed control tick, `Daemon.FIXED_TICK`); each datagram keeps the kernel's own
         arrival time, so waiting in the socket until the owner reads does not age it.
         Whether it is owned now: never where the kernel does not stamp arrivals (a
         datagram would take the owner's time of its read, up to a period late)."""
