@@ -3,6 +3,7 @@
     python -m benchmarks              # the full run (about 22 minutes on 2 cores)
     python -m benchmarks --quick      # about 6 minutes, fewer and shorter runs
     python -m benchmarks --only view  # the view's cost alone (10 minutes; 5 with --quick)
+    python -m benchmarks --only soak  # 20 minutes of flyer run, memory and CPU (--soak-minutes)
     python -m benchmarks --smoke      # seconds: tiny sizes, so the runner cannot rot
 """
 
@@ -18,7 +19,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from benchmarks import codec, compare, cpu_split, roundtrip, tick, view
+from benchmarks import codec, compare, cpu_split, roundtrip, soak, tick, view
 from benchmarks.machine import machine_info
 
 DEFAULT_OUT = Path(__file__).resolve().parent / "results.json"
@@ -82,6 +83,9 @@ TARGETS: list[tuple[str, float, str]] = [
     ("ratio_view_pages3_over_none_p99", view.RATIO_LIMIT, "<="),
     ("ratio_view_pages3_niced_over_none_p99", view.RATIO_LIMIT, "<="),
     ("ratio_view_pages3_rt_over_none_rt_p99", view.RATIO_LIMIT, "<="),
+    # issue 24: `--only soak`, RSS after the first minute
+    ("soak_embedded_rss_slope_kb_per_min", soak.RSS_SLOPE_LIMIT_KB_PER_MIN, "<"),
+    ("soak_udp_rss_slope_kb_per_min", soak.RSS_SLOPE_LIMIT_KB_PER_MIN, "<"),
 ]
 
 
@@ -206,8 +210,11 @@ def main(argv: list[str] | None = None) -> int:
     mode.add_argument("--smoke", action="store_true", help="tiny sizes, seconds (the tests)")
     ap.add_argument("--out", type=Path, default=DEFAULT_OUT, help=f"JSON file ({DEFAULT_OUT})")
     ap.add_argument("--no-mavproxy", action="store_true", help="skip the MAVProxy path")
-    ap.add_argument("--only", choices=("view",), default=None,
-                    help="view: only the view's cost to the tick (three pages against none)")
+    ap.add_argument("--only", choices=("view", "soak"), default=None,
+                    help="view: only the view's cost to the tick (three pages against none); "
+                         "soak: flyer run for --soak-minutes, its memory, CPU, files, tlog")
+    ap.add_argument("--soak-minutes", type=float, default=20.0, metavar="N",
+                    help="--only soak: how long each setup flies (default 20)")
     args = ap.parse_args(argv)
     name = "smoke" if args.smoke else "quick" if args.quick else "full"
 
@@ -222,6 +229,8 @@ def main(argv: list[str] | None = None) -> int:
     }
     if args.only == "view":
         result.update(collect_view(SIZES[name], log))
+    elif args.only == "soak":  # benchmarks/soak.py: not in the quick or the full run
+        result.update(soak.measure(args.soak_minutes, log))
     else:
         result.update(collect(SIZES[name], not args.no_mavproxy, log))
     result["targets"] = verdicts(result["figures"])

@@ -786,8 +786,8 @@ class Daemon:
             out.update(self.params.summary())
         if self.sim is not None:  # what the embedded vehicle received
             out["sim_vehicle"] = {
-                "setpoints": len(self.sim.setpoints),
-                "gimbal_commands": len(self.sim.gimbal),
+                "setpoints": self.sim.setpoints.total,  # soak: totals, the records are windows
+                "gimbal_commands": self.sim.gimbal.total,
             }
         if self.radio is not None:  # what the emulated radio carried and dropped
             out["radio_emulator"] = self.radio.stats()

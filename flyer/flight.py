@@ -3,11 +3,9 @@
 from __future__ import annotations
 
 import math
-from array import array
 from dataclasses import dataclass, field
 
-import numpy as np
-
+from flyer.latency.stats import Histogram
 from flyer.messages import VehicleState
 
 
@@ -21,9 +19,9 @@ class FlightStats:
     max_altitude_m: float = -math.inf
     _last: tuple[float, float, float] | None = None
     _last_t_s: float = -math.inf
-    # horizontal speed of each new state while steering: 8 bytes a sample, 0.9 MB an hour
-    # at 30 Hz (the percentiles need them all)
-    _speeds_mps: array = field(default_factory=lambda: array("d"))
+    # horizontal speed of each new state while steering, binned (0.01 m/s, to 100 m/s):
+    # the percentiles of a whole flight in 80 KB, however long it flies
+    _speeds_mps: Histogram = field(default_factory=lambda: Histogram(0.01, 100.0))
 
     def update(self, state: VehicleState, flying: bool) -> None:
         """Fold in `state` if it is new; altitudes count only while `flying`."""
@@ -32,8 +30,7 @@ class FlightStats:
         self._last_t_s = state.t_s
         if flying:
             speed = math.hypot(state.vn_mps, state.ve_mps)
-            if math.isfinite(speed):
-                self._speeds_mps.append(speed)
+            self._speeds_mps.add(speed)  # a NaN is counted and refused
         pos = (state.north_m, state.east_m, state.down_m)
         if not all(math.isfinite(v) for v in pos):
             return
@@ -60,9 +57,8 @@ class FlightStats:
 
     def speed_summary(self) -> dict[str, float | int | None]:
         """speed_mps: horizontal speed while steering, {min, p10, median, samples}."""
-        if not self._speeds_mps:
+        v = self._speeds_mps
+        if not v.count:
             return {"min": None, "p10": None, "median": None, "samples": 0}
-        v = np.frombuffer(self._speeds_mps, dtype=np.float64)
-        p10, median = np.percentile(v, [10, 50])
-        return {"min": round(float(v.min()), 3), "p10": round(float(p10), 3),
-                "median": round(float(median), 3), "samples": len(v)}  # fmt: skip
+        return {"min": round(v.min, 3), "p10": round(v.percentile(10), 3),
+                "median": round(v.percentile(50), 3), "samples": v.count}  # fmt: skip

@@ -8,6 +8,7 @@ import asyncio
 import contextlib
 import copy
 import gc
+import signal
 from collections.abc import AsyncIterator, Callable
 from dataclasses import dataclass
 from pathlib import Path
@@ -61,6 +62,27 @@ def _collector_as_it_was() -> Any:
     yield
     if gc.get_freeze_count():
         gc.unfreeze()
+
+
+@pytest.fixture(autouse=True)
+def _ctrl_c_restored() -> Any:
+    """`flyer run` and `flyer preflight` ignore SIGINT once landed / given their verdict,
+    to the process's end: called in process, the test worker's handler is put back."""
+    saved = signal.getsignal(signal.SIGINT)
+    yield
+    signal.signal(signal.SIGINT, saved)
+
+
+TEST_HISTORY_RECORDS = 100_000  # ~55 min of 30 Hz setpoints: any test's whole flight
+
+
+@pytest.fixture(autouse=True)
+def _whole_flight_history(monkeypatch: pytest.MonkeyPatch) -> None:
+    """Tests read the simulated vehicle's records of a whole flight (every setpoint since
+    the takeoff, the track since steering began): they opt in to a window longer than any
+    test flight. `flyer run` keeps HISTORY_RECORDS (flyer/sim/history.py), tested in
+    tests/sim/test_history.py, which sets it back."""
+    monkeypatch.setattr(SimVehicle, "HISTORY_RECORDS", TEST_HISTORY_RECORDS)
 
 
 @pytest.fixture(autouse=True, scope="session")

@@ -7,6 +7,7 @@ import asyncio
 import json
 import signal
 import sys
+import threading
 from pathlib import Path
 from typing import Any
 
@@ -111,6 +112,7 @@ def cmd_run(args: argparse.Namespace) -> int:
 
             attach_live_view(daemon, *view_at)
         summary = await daemon.run(stop, args.duration)
+        _ignore_ctrl_c_from_here(loop)  # landed and closed: exit 0 whatever comes now
         if daemon.view is not None:
             summary["view"] = daemon.view.stats()
         return summary
@@ -136,6 +138,25 @@ def cmd_run(args: argparse.Namespace) -> int:
               file=sys.stderr)
         return EXIT_USAGE
     return EXIT_OK
+
+
+def _ignore_ctrl_c_from_here(loop: asyncio.AbstractEventLoop) -> None:
+    """The stop's path has run (zero setpoints last, records closed): from here to the
+    process's end a Ctrl-C changes nothing. During the stop the loop's handler only sets
+    the stop again; after it, asyncio's loop puts Python's handler back at its close (a
+    Ctrl-C while the summary was written was a KeyboardInterrupt traceback, exit 1) and
+    the interpreter's teardown puts a handled SIGINT back to its default action (a Ctrl-C
+    there ended the process by the signal, 130 in a shell). An ignored SIGINT stays
+    ignored through both (CPython's _PySignal_Fini). Blocked while it is switched, so one
+    arriving in between is dropped, not raised."""
+    if threading.current_thread() is not threading.main_thread():
+        return  # signals are the main thread's (a test may run this elsewhere)
+    signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
+    try:
+        loop.remove_signal_handler(signal.SIGINT)
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
+    finally:
+        signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})
 
 
 def _print_summary(summary: dict[str, Any]) -> None:

@@ -29,6 +29,7 @@ import os
 import socket
 import time
 import tty
+from collections import deque
 from collections.abc import Callable
 from typing import Any
 
@@ -277,12 +278,13 @@ class FakePlatform:
         self.decoder = PlatformFrameDecoder()
         self.last: PlatformSetpoint | None = None
         self.last_t_s = math.nan
-        self.frames: list[tuple[float, PlatformSetpoint]] = []  # bounded: see _keep
+        # the newest frames read (a window: a rig runs all day), with the time read (s)
+        self.frames: deque[tuple[float, PlatformSetpoint]] = deque(maxlen=self._keep)
         self.max_step_deg = 0.0  # the largest change between two frames
         self.stop_seen = False
         self._reading = False
 
-    _keep = 20_000
+    _keep = 1_500  # 50 s at a 30 Hz tick
 
     def start(self) -> None:
         if not self._reading:
@@ -302,8 +304,7 @@ class FakePlatform:
                 self.max_step_deg = max(self.max_step_deg, step)
             self.last, self.last_t_s = frame, now_s
             self.stop_seen |= frame.stop
-            if len(self.frames) < self._keep:
-                self.frames.append((now_s, frame))
+            self.frames.append((now_s, frame))
 
     def close(self) -> None:
         for _ in range(16):  # read what flyer wrote last (the STOP frame) before closing

@@ -18,6 +18,7 @@ Kinds (docs/safety.md has the whole table with recovery):
 from __future__ import annotations
 
 import math
+from collections import deque
 from dataclasses import dataclass, field
 from enum import StrEnum
 
@@ -43,6 +44,7 @@ class Episode:
         }
 
 
+MAX_EPISODES = 1000  # kept for the summary: the newest ones
 _NOTHING: tuple[list[Episode], list[Episode]] = ([], [])  # read-only: never appended to
 
 
@@ -72,7 +74,9 @@ class Failsafes:
     input_hover_s: float
     telemetry_timeout_s: float
     blind_hover_s: float = 3.0
-    episodes: list[Episode] = field(default_factory=list)
+    # the newest MAX_EPISODES (a failsafe flapping all day must not grow it), and how many
+    episodes: deque[Episode] = field(default_factory=lambda: deque(maxlen=MAX_EPISODES))
+    episodes_total: int = 0
     _open: dict[str, Episode] = field(default_factory=dict)
     started: list[Episode] = field(default_factory=list)  # since the last drain
     ended: list[Episode] = field(default_factory=list)
@@ -85,6 +89,7 @@ class Failsafes:
             ep = Episode(kind, now_s)
             self._open[kind] = ep
             self.episodes.append(ep)
+            self.episodes_total += 1
             self.started.append(ep)
         elif not active and ep is not None:
             ep.ended_s = now_s

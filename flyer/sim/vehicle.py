@@ -25,7 +25,8 @@ docs/simulation.md lists every rule with the ArduPilot file it follows.
 
 Everything received is hostile: undecodable bytes are counted by the endpoint
 (`link_stats.bad_packets`), a message the handlers cannot use is counted in `rejected`;
-nothing raises out of a handler. Records for tests are bounded deques.
+nothing raises out of a handler. Records for tests are bounded windows with running
+totals (flyer/sim/history.py).
 """
 
 from __future__ import annotations
@@ -33,9 +34,9 @@ from __future__ import annotations
 import asyncio
 import math
 import time
-from collections import Counter, deque
+from collections import Counter
 from collections.abc import Callable, Mapping
-from typing import Any
+from typing import Any, ClassVar
 
 import structlog
 from pymavlink.dialects.v20 import ardupilotmega as mavlink2
@@ -46,6 +47,7 @@ from flyer.link.url import LinkUrl
 from flyer.sim.dynamics import Guidance, QuadDynamics, QuadState
 from flyer.sim.failsafe import GcsFailsafe
 from flyer.sim.guided import GuidedLimits
+from flyer.sim.history import HISTORY_RECORDS, History
 from flyer.sim.modes import (
     _AUTOPILOT_ONLY_MODES,
     _NAV_MODES,
@@ -122,6 +124,8 @@ class SimVehicle(TelemetryMixin):
     endpoint is bound. Extra parameters not (yet) in `SimConfig` are keyword arguments.
     """
 
+    HISTORY_RECORDS: ClassVar[int] = HISTORY_RECORDS  # per record window (flyer/sim/history.py)
+
     def __init__(
         self,
         cfg: SimConfig,
@@ -145,7 +149,7 @@ class SimVehicle(TelemetryMixin):
         telemetry_rates_hz: Mapping[int, float] | None = None,
         cap_speed: bool = False,
         track_hz: float = 10.0,
-        record_maxlen: int = 100_000,
+        history: int | None = None,
         name: str = "sim-vehicle",
         signing_key: bytes | None = None,
     ) -> None:
@@ -216,16 +220,18 @@ class SimVehicle(TelemetryMixin):
 
         # --- public records (bounded) and counters
         self.ready = asyncio.Event()
-        self.setpoints: deque[SetpointRecord] = deque(maxlen=record_maxlen)
-        self.commands: deque[CommandRecord] = deque(maxlen=record_maxlen)
-        self.gimbal: deque[GimbalRecord] = deque(maxlen=record_maxlen)
-        self.statustexts: deque[StatusTextRecord] = deque(maxlen=record_maxlen)
-        self.track: deque[TruthSample] = deque(maxlen=record_maxlen)
+        # the newest `history` of each (None: HISTORY_RECORDS), `.total` counts them all
+        n = self.HISTORY_RECORDS if history is None else history
+        self.setpoints: History[SetpointRecord] = History(maxlen=n)
+        self.commands: History[CommandRecord] = History(maxlen=n)
+        self.gimbal: History[GimbalRecord] = History(maxlen=n)
+        self.statustexts: History[StatusTextRecord] = History(maxlen=n)
+        self.track: History[TruthSample] = History(maxlen=n)
         self.received: Counter[str] = Counter()  # every decoded message, by type
         self.rejected: Counter[str] = Counter()  # decoded but unusable, by reason
-        self.touchdowns: deque[float] = deque(maxlen=record_maxlen)  # ground contact times
-        self.liftoffs: deque[float] = deque(maxlen=record_maxlen)
-        self.arm_times: deque[float] = deque(maxlen=record_maxlen)
+        self.touchdowns: History[float] = History(maxlen=n)  # ground contact times
+        self.liftoffs: History[float] = History(maxlen=n)
+        self.arm_times: History[float] = History(maxlen=n)
         self.takeoff_aborted_by_setpoint = 0
         self.takeoff_interrupted_in_air = 0
         self.setpoint_timeouts = 0

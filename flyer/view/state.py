@@ -25,6 +25,7 @@ north/east/up):
 from __future__ import annotations
 
 import math
+from itertools import islice
 from typing import Any
 
 from flyer.config import Config
@@ -124,7 +125,8 @@ def _fresh(holder: Any, now_s: float, max_age_s: float) -> Any:
 
 def _episodes(failsafes: Any, t0_s: float, now_s: float) -> list[dict[str, Any]]:
     out = []
-    for ep in failsafes.episodes[-MAX_EPISODES:]:
+    newest = list(islice(reversed(failsafes.episodes), MAX_EPISODES))  # a deque: no slicing
+    for ep in reversed(newest):
         d = ep.as_dict(t0_s, now_s)
         d["open"] = not math.isfinite(ep.ended_s)
         out.append(d)
