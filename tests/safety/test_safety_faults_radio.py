@@ -21,9 +21,11 @@ daemon, lost input (it says so, and the test checks that it said it on those tic
 """
 
 import asyncio
+import bisect
 import contextlib
 import itertools
 import math
+import statistics
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, replace
@@ -312,10 +314,44 @@ def _check(cfg: Any, loss_pct: float, blackout_s: float, daemon: Daemon,
     tol = 0.05 + 4.0 * math.sqrt(p * (1 - p) / up["air_packets"])
     assert (1.0 - p - tol) * sent - 30 < len(vehicle.setpoints) <= sent, figures
     assert len(obeyed) >= 0.95 * len(steer) > 0, figures
-    # ... and it flew the person's figure-8: at speed, turning both ways
-    track = [s for s in vehicle.track if s.t_s > marks.t_steer + 3.0]
-    speeds = [math.hypot(s.vn_mps, s.ve_mps) for s in track]
-    assert sorted(speeds)[len(speeds) // 2] > 8.0, figures
+    # ... and it flew the person's figure-8: at speed, turning both ways. At speed where
+    # it was told to (the window the flight had, on the vehicle's own clock and record)
+    at_speed = _told_to_fly_at_speed(vehicle, seen)
+    speeds = [math.hypot(s.vn_mps, s.ve_mps) for s in at_speed]
+    print(f"at speed: {len(at_speed)} track samples told to fly at speed for "
+          f"{SETTLE_S} s before, median {statistics.median(speeds) if speeds else math.nan:.2f}"
+          f" m/s")  # fmt: skip
+    assert len(at_speed) >= MIN_AT_SPEED_SAMPLES, figures
+    assert statistics.median(speeds) > AT_SPEED_MPS, figures
     turns = [r.yaw_rate_rps for r in obeyed]
     assert max(turns) > 0.1 and min(turns) < -0.1, figures
+    track = [s for s in vehicle.track if s.t_s > marks.t_steer + SETTLE_S]
     assert min(s.altitude_m for s in track) > cfg.safety.floor_m - 3.0, figures
+
+
+SETTLE_S = 3.0  # from a hover to AT_SPEED_MPS (WPNAV_ACCEL 10 m/s/s, PSC_JERK_XY 20: ~1 s)
+AT_SPEED_MPS = 8.0  # two thirds of v = 12 m/s
+MIN_AT_SPEED_SAMPLES = 20  # 2 s of the 10 Hz track
+
+
+def _told_to_fly_at_speed(vehicle: Any, seen: Observed) -> list[Any]:
+    """The vehicle's track samples from SETTLE_S after flyer's first steering setpoint on,
+    each after SETTLE_S in which every setpoint the vehicle obeyed asked for at least
+    AT_SPEED_MPS horizontally (none of a hover's zeros, of a takeoff's climb, nor of a
+    failsafe's hold) and at least one came. Judged on the flight's own clocks (the
+    setpoints' receive times, the track's, one monotonic clock in this process): a
+    takeoff slowed by a busy machine, or a tick late enough to make the daemon hover,
+    moves this window and does not decide the verdict."""
+    first_steer = min((c.t_s for c, phase in seen.sent if phase == Phase.STEER),
+                      default=math.inf)  # fmt: skip
+    obeyed = [(r.t_rx_s, math.hypot(r.vx_mps, r.vy_mps)) for r in vehicle.setpoints
+              if r.obeyed and r.t_rx_s >= first_steer]  # fmt: skip
+    times = [t for t, _ in obeyed]
+    out = []
+    for s in vehicle.track:
+        if s.t_s < first_steer + SETTLE_S:
+            continue
+        lo, hi = bisect.bisect_left(times, s.t_s - SETTLE_S), bisect.bisect_right(times, s.t_s)
+        if hi > lo and all(v >= AT_SPEED_MPS for _, v in obeyed[lo:hi]):
+            out.append(s)
+    return out
