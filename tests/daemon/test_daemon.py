@@ -50,7 +50,10 @@ async def test_takes_off_through_refusals_and_flies_at_speed(fly, make_config, m
     vehicle.takeoff_refuse_s = 0.0  # the next takeoff is accepted
     await flight.until(lambda: flight.daemon.phase == Phase.STEER, 20, "steering")
     t_steer = vehicle.truth().t_s
+    await flight.until(lambda: vehicle.truth().t_s - t_steer > 1.0, 10, "1 s of steering")
+    ticks_0, got_0 = flight.daemon.ticks, vehicle.setpoints.total
     await flight.until(lambda: vehicle.truth().t_s - t_steer > 5.0, 10, "5 s of steering")
+    ticks_1, got_1 = flight.daemon.ticks, vehicle.setpoints.total
     summary = await flight.finish()
 
     # The vehicle refused arming (estimator) and takeoff (just armed) first: flyer retried.
@@ -88,10 +91,12 @@ async def test_takes_off_through_refusals_and_flies_at_speed(fly, make_config, m
     turning = [r for r in steer if abs(r.yaw_rate_rps) > 0.05]
     assert turning and all((r.vy_mps > 0) == (r.yaw_rate_rps > 0) for r in turning)
 
-    # Rate: 30 Hz over the last 4 s of steering (loose bounds: a shared machine).
-    t_end = steer[-1].t_rx_s
-    last = [r for r in vehicle.setpoints if t_end - 4.0 < r.t_rx_s <= t_end]
-    assert 100 <= len(last) <= 130, len(last)
+    # Streamed at the tick rate: over the last 4 s of steering, one setpoint each tick
+    # and every one received (counted against the daemon's own ticks, not against 30 Hz
+    # of wall clock: a tick a busy machine stalls past STALL_S is skipped, not sent late;
+    # the tick's rate and drift are the benchmark's figures). A few still on the way.
+    ticks, got = ticks_1 - ticks_0, got_1 - got_0
+    assert ticks > 30 and ticks - 3 <= got <= ticks + 3, (ticks, got)
 
     # It really flew: off the ground, above the floor's margin, moving.
     truth = vehicle.truth()

@@ -87,8 +87,9 @@ async def test_sim_devices_fly_through_every_device_path(fly, make_config, monke
     aim_calls = record_calls(d.gimbal_out.aim, "update")
     ticks = spy_ticks(d, vehicle)
     await flight.until(lambda: d.phase == Phase.STEER, 20, "steering")
-    t_steer = time.monotonic()
-    await flight.until(lambda: time.monotonic() - t_steer > 3.0, 10, "3 s of steering")
+    # 3 s of steering ticks, counted (a busy machine's wall clock would give fewer)
+    await flight.until(lambda: sum(t.phase == Phase.STEER for t in ticks) > 90, 30,
+                       "90 steering ticks")  # fmt: skip
     # steering, the tick reads the vehicle's datagrams too (the loop never wakes for
     # them) and the state it steers on is still the vehicle's newest
     link = d.session.endpoint

@@ -21,7 +21,6 @@ daemon, lost input (it says so, and the test checks that it said it on those tic
 """
 
 import asyncio
-import bisect
 import contextlib
 import itertools
 import math
@@ -32,6 +31,7 @@ from dataclasses import dataclass, replace
 from typing import Any
 
 import pytest
+from flight_windows import AT_SPEED_MPS, SETTLE_S, told_to_fly_at_speed
 from pymavlink.dialects.v20 import ardupilotmega as mav
 
 from flyer.daemon import Daemon, Phase
@@ -329,29 +329,12 @@ def _check(cfg: Any, loss_pct: float, blackout_s: float, daemon: Daemon,
     assert min(s.altitude_m for s in track) > cfg.safety.floor_m - 3.0, figures
 
 
-SETTLE_S = 3.0  # from a hover to AT_SPEED_MPS (WPNAV_ACCEL 10 m/s/s, PSC_JERK_XY 20: ~1 s)
-AT_SPEED_MPS = 8.0  # two thirds of v = 12 m/s
 MIN_AT_SPEED_SAMPLES = 20  # 2 s of the 10 Hz track
 
 
 def _told_to_fly_at_speed(vehicle: Any, seen: Observed) -> list[Any]:
-    """The vehicle's track samples from SETTLE_S after flyer's first steering setpoint on,
-    each after SETTLE_S in which every setpoint the vehicle obeyed asked for at least
-    AT_SPEED_MPS horizontally (none of a hover's zeros, of a takeoff's climb, nor of a
-    failsafe's hold) and at least one came. Judged on the flight's own clocks (the
-    setpoints' receive times, the track's, one monotonic clock in this process): a
-    takeoff slowed by a busy machine, or a tick late enough to make the daemon hover,
-    moves this window and does not decide the verdict."""
+    """tests/flight_windows.py's window from flyer's first steering setpoint on (the
+    daemon's send time: the vehicle received it later still)."""
     first_steer = min((c.t_s for c, phase in seen.sent if phase == Phase.STEER),
                       default=math.inf)  # fmt: skip
-    obeyed = [(r.t_rx_s, math.hypot(r.vx_mps, r.vy_mps)) for r in vehicle.setpoints
-              if r.obeyed and r.t_rx_s >= first_steer]  # fmt: skip
-    times = [t for t, _ in obeyed]
-    out = []
-    for s in vehicle.track:
-        if s.t_s < first_steer + SETTLE_S:
-            continue
-        lo, hi = bisect.bisect_left(times, s.t_s - SETTLE_S), bisect.bisect_right(times, s.t_s)
-        if hi > lo and all(v >= AT_SPEED_MPS for _, v in obeyed[lo:hi]):
-            out.append(s)
-    return out
+    return told_to_fly_at_speed(vehicle, first_steer)

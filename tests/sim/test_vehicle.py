@@ -229,33 +229,43 @@ async def test_message_interval_sets_the_rate_and_minus_one_stops_it(sim):
     ack = await gcs.command(mav.MAV_CMD_SET_MESSAGE_INTERVAL, mav.MAVLINK_MSG_ID_ATTITUDE,
                             1e6 / 30)
     assert ack.result == mav.MAV_RESULT_ACCEPTED
-    await asyncio.sleep(0.2)
-    mark = gcs.mark()
-    await asyncio.sleep(1.0)
-    count = len(gcs.since(mark, "ATTITUDE"))
-    assert 20 <= count <= 40, count
+    rate = await _attitude_rate_hz(gcs, after=_index(gcs, ack))
+    assert 25 <= rate <= 35, rate
 
-    await gcs.command(mav.MAV_CMD_SET_MESSAGE_INTERVAL, mav.MAVLINK_MSG_ID_ATTITUDE, -1)
-    await asyncio.sleep(0.05)
-    mark = gcs.mark()
+    ack = await gcs.command(mav.MAV_CMD_SET_MESSAGE_INTERVAL, mav.MAVLINK_MSG_ID_ATTITUDE, -1)
     await asyncio.sleep(0.3)
-    assert gcs.since(mark, "ATTITUDE") == []
+    assert gcs.since(_index(gcs, ack), "ATTITUDE") == []  # none sent after its answer
     ack = await gcs.command(mav.MAV_CMD_SET_MESSAGE_INTERVAL, 9999, 100_000)
     assert ack.result == mav.MAV_RESULT_DENIED
+
+
+def _index(gcs, msg) -> int:
+    """Where `msg` is in the GCS's inbox (what came after it was sent after it: loopback
+    UDP from one socket keeps the vehicle's order)."""
+    return next(i for i in range(len(gcs.inbox) - 1, -1, -1) if gcs.inbox[i] is msg)
+
+
+async def _attitude_rate_hz(gcs, after: int, count: int = 20) -> float:
+    """ATTITUDE's rate on the vehicle's own clock (time_boot_ms: a physics step caught up
+    late carries its own time), over `count` messages, from the inbox's `after` + 1 on
+    (skipping the first: sent at once when a rate is set). Not against the wall clock:
+    how many arrive in a second of it is up to the machine's load."""
+    await until(lambda: len(gcs.since(after, "ATTITUDE")) > count, 10.0, f"{count} ATTITUDE")
+    stamps_ms = [m.time_boot_ms for m in gcs.since(after, "ATTITUDE")][1:]
+    return 1000.0 * (len(stamps_ms) - 1) / (stamps_ms[-1] - stamps_ms[0])
 
 
 async def test_request_data_stream_sets_the_group_rate(sim):
     _vehicle, gcs = await sim()
     gcs.ep.send(gcs.ep.mav.request_data_stream_encode(1, 1, mav.MAV_DATA_STREAM_EXTRA1, 20, 1))
-    await asyncio.sleep(0.1)
-    mark = gcs.mark()
-    await asyncio.sleep(0.5)
-    assert 6 <= len(gcs.since(mark, "ATTITUDE")) <= 15
+    # REQUEST_DATA_STREAM has no answer: a command after it marks where it was handled
+    ack = await gcs.command(mav.MAV_CMD_SET_MESSAGE_INTERVAL, 9999, 100_000)
+    rate = await _attitude_rate_hz(gcs, after=_index(gcs, ack))
+    assert 17 <= rate <= 23, rate
     gcs.ep.send(gcs.ep.mav.request_data_stream_encode(1, 1, mav.MAV_DATA_STREAM_EXTRA1, 0, 0))
-    await asyncio.sleep(0.05)
-    mark = gcs.mark()
+    ack = await gcs.command(mav.MAV_CMD_SET_MESSAGE_INTERVAL, 9999, 100_000)
     await asyncio.sleep(0.3)
-    assert gcs.since(mark, "ATTITUDE") == []
+    assert gcs.since(_index(gcs, ack), "ATTITUDE") == []
 
 
 async def test_timesync_answered_with_ts1_echoed(sim):
