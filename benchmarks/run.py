@@ -4,6 +4,7 @@
     python -m benchmarks --quick      # about 10 minutes (10 min 22 s on 2 cores), fewer, shorter
     python -m benchmarks --only view  # the view's cost alone (10 minutes; 5 with --quick)
     python -m benchmarks --only arrival  # the latencies from arrival alone (issue 22)
+    python -m benchmarks --only soak  # 20 minutes of flyer run, memory and CPU (--soak-minutes)
     python -m benchmarks --smoke      # seconds: tiny sizes, so the runner cannot rot
 """
 
@@ -20,7 +21,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, TypeVar
 
-from benchmarks import arrival, codec, compare, cpu_split, roundtrip, tick, view
+from benchmarks import arrival, codec, compare, cpu_split, roundtrip, soak, tick, view
 from benchmarks.machine import machine_info
 
 DEFAULT_OUT = Path(__file__).resolve().parent / "results.json"
@@ -103,6 +104,9 @@ TARGETS: list[tuple[str, float, str]] = [
     ("setpoints_per_s_50hz_arrival", 31.0, "<="),  # rate_hz + 1, over 10 s
     ("setpoints_per_s_30hz_arrival", 31.0, "<="),
     ("ratio_cpu_30hz_arrival_over_tick", 2.0, "<="),
+    # issue 24: `--only soak`, RSS after the first minute
+    ("soak_embedded_rss_slope_kb_per_min", soak.RSS_SLOPE_LIMIT_KB_PER_MIN, "<"),
+    ("soak_udp_rss_slope_kb_per_min", soak.RSS_SLOPE_LIMIT_KB_PER_MIN, "<"),
 ]
 
 
@@ -288,9 +292,12 @@ def main(argv: list[str] | None = None) -> int:
     mode.add_argument("--smoke", action="store_true", help="tiny sizes, seconds (the tests)")
     ap.add_argument("--out", type=Path, default=DEFAULT_OUT, help=f"JSON file ({DEFAULT_OUT})")
     ap.add_argument("--no-mavproxy", action="store_true", help="skip the MAVProxy path")
-    ap.add_argument("--only", choices=("view", "arrival"), default=None,
+    ap.add_argument("--only", choices=("view", "arrival", "soak"), default=None,
                     help="view: only the view's cost to the tick (three pages against none); "
-                         "arrival: only the latencies from arrival (issue 22)")
+                         "arrival: only the latencies from arrival (issue 22); "
+                         "soak: flyer run for --soak-minutes, its memory, CPU, files, tlog")
+    ap.add_argument("--soak-minutes", type=float, default=20.0, metavar="N",
+                    help="--only soak: how long each setup flies (default 20)")
     args = ap.parse_args(argv)
     name = "smoke" if args.smoke else "quick" if args.quick else "full"
 
@@ -307,6 +314,8 @@ def main(argv: list[str] | None = None) -> int:
         result.update(collect_view(SIZES[name], log))
     elif args.only == "arrival":
         result.update(collect_arrival(SIZES[name], log))
+    elif args.only == "soak":  # benchmarks/soak.py: not in the quick or the full run
+        result.update(soak.measure(args.soak_minutes, log))
     else:
         result.update(collect(SIZES[name], not args.no_mavproxy, log))
     result["targets"] = verdicts(result["figures"])

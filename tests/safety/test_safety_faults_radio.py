@@ -24,12 +24,14 @@ import asyncio
 import contextlib
 import itertools
 import math
+import statistics
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, replace
 from typing import Any
 
 import pytest
+from flight_windows import AT_SPEED_MPS, SETTLE_S, told_to_fly_at_speed
 from pymavlink.dialects.v20 import ardupilotmega as mav
 
 from flyer.daemon import Daemon, Phase
@@ -312,10 +314,27 @@ def _check(cfg: Any, loss_pct: float, blackout_s: float, daemon: Daemon,
     tol = 0.05 + 4.0 * math.sqrt(p * (1 - p) / up["air_packets"])
     assert (1.0 - p - tol) * sent - 30 < len(vehicle.setpoints) <= sent, figures
     assert len(obeyed) >= 0.95 * len(steer) > 0, figures
-    # ... and it flew the person's figure-8: at speed, turning both ways
-    track = [s for s in vehicle.track if s.t_s > marks.t_steer + 3.0]
-    speeds = [math.hypot(s.vn_mps, s.ve_mps) for s in track]
-    assert sorted(speeds)[len(speeds) // 2] > 8.0, figures
+    # ... and it flew the person's figure-8: at speed, turning both ways. At speed where
+    # it was told to (the window the flight had, on the vehicle's own clock and record)
+    at_speed = _told_to_fly_at_speed(vehicle, seen)
+    speeds = [math.hypot(s.vn_mps, s.ve_mps) for s in at_speed]
+    print(f"at speed: {len(at_speed)} track samples told to fly at speed for "
+          f"{SETTLE_S} s before, median {statistics.median(speeds) if speeds else math.nan:.2f}"
+          f" m/s")  # fmt: skip
+    assert len(at_speed) >= MIN_AT_SPEED_SAMPLES, figures
+    assert statistics.median(speeds) > AT_SPEED_MPS, figures
     turns = [r.yaw_rate_rps for r in obeyed]
     assert max(turns) > 0.1 and min(turns) < -0.1, figures
+    track = [s for s in vehicle.track if s.t_s > marks.t_steer + SETTLE_S]
     assert min(s.altitude_m for s in track) > cfg.safety.floor_m - 3.0, figures
+
+
+MIN_AT_SPEED_SAMPLES = 20  # 2 s of the 10 Hz track
+
+
+def _told_to_fly_at_speed(vehicle: Any, seen: Observed) -> list[Any]:
+    """tests/flight_windows.py's window from flyer's first steering setpoint on (the
+    daemon's send time: the vehicle received it later still)."""
+    first_steer = min((c.t_s for c, phase in seen.sent if phase == Phase.STEER),
+                      default=math.inf)  # fmt: skip
+    return told_to_fly_at_speed(vehicle, first_steer)
