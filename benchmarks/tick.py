@@ -112,8 +112,14 @@ def summarise(out: dict[str, Any]) -> dict[str, Any]:
     }
 
 
+# Jitter, drift and headroom are the fixed tick's (Daemon.FIXED_TICK): the steps on
+# arrival have no deadline clock of their own (the 2026-12-22 run measured these parts
+# on arrival by mistake: no jitter samples, the drift of an input-driven stream).
+FIXED_TICK = ("--trigger", "tick")
+
+
 def tick_run(rate_hz: float, windows: int, window_s: float, wait_steer: bool,
-             setup: tuple[str, ...] = ()) -> dict[str, Any]:  # fmt: skip
+             setup: tuple[str, ...] = FIXED_TICK) -> dict[str, Any]:  # fmt: skip
     return summarise(run_flyer(rate_hz, windows, window_s, wait_steer=wait_steer,
                                extra_args=list(setup)))
 
