@@ -264,14 +264,17 @@ class ParamProtocol:
         self._value(self.store.index_of(name))
 
 
-def parse_param_assignment(text: str) -> tuple[str, float]:
-    """`NAME=VALUE` (the `flyer sim-vehicle --param` syntax). Raises ValueError."""
+def parse_param_assignment(
+    text: str, is_known: Callable[[str], bool] | None = None, what: str = "parameter"
+) -> tuple[str, float]:
+    """`NAME=VALUE` (the `flyer sim-vehicle --param` syntax), NAME one `is_known` knows
+    (ArduCopter's by default). Raises ValueError."""
     name, sep, value = text.partition("=")
     name = name.strip()
     if not sep or not name:
         raise ValueError(f"expected NAME=VALUE, got {text!r}")
-    if not known(name):
-        raise ValueError(f"unknown parameter {name!r}")
+    if not (is_known or known)(name):
+        raise ValueError(f"unknown {what} {name!r}")
     try:
         number = float(value)
     except ValueError:

@@ -21,7 +21,7 @@ from typing import Any
 
 from pymavlink.dialects.v20 import ardupilotmega as mavlink2
 
-from flyer.sim.params import decode_param_id
+from flyer.sim.params import decode_param_id, parse_param_assignment
 
 INT32_MIN, INT32_MAX = -(2**31), 2**31 - 1
 
@@ -228,19 +228,7 @@ class Px4ParamProtocol:
 
 def parse_px4_assignment(text: str) -> tuple[str, float]:
     """`NAME=VALUE` for `flyer sim-vehicle --autopilot px4 --param`. Raises ValueError."""
-    name, sep, value = text.partition("=")
-    name = name.strip()
-    if not sep or not name:
-        raise ValueError(f"expected NAME=VALUE, got {text!r}")
-    if not px4_known(name):
-        raise ValueError(f"unknown PX4 parameter {name!r}")
-    try:
-        number = float(value)
-    except ValueError:
-        raise ValueError(f"{name}: not a number: {value.strip()!r}") from None
-    if not math.isfinite(number):
-        raise ValueError(f"{name}: not a finite number: {value.strip()!r}")
-    return name, number
+    return parse_param_assignment(text, px4_known, "PX4 parameter")
 
 
 __all__ = ["PX4_PARAM_DEFS", "Px4ParamDef", "Px4ParamProtocol", "Px4ParamStore",
