@@ -68,6 +68,14 @@ def _number(x) -> bool:
     return isinstance(x, int | float) and not isinstance(x, bool) and math.isfinite(x)
 
 
+# The comparison's setups on arrival have no fixed deadline: their lateness is only their
+# keep-alives', and a short run may have none (present in the JSON, possibly None).
+NO_DEADLINE = {
+    *(f"compare_{setup}_jitter_p99_30hz_ms" for setup in ("fastpath_only", "new", "new_realtime")),
+    "ratio_jitter_p99_30hz_realtime_over_without",
+}
+
+
 def test_bench_smoke_writes_every_figure(tmp_path):
     out = tmp_path / "bench.json"
     proc = subprocess.run(
@@ -90,6 +98,8 @@ def test_bench_smoke_writes_every_figure(tmp_path):
         if "mavproxy" in key and not mavproxy_ok:
             assert fig["median"] is None, key
             continue
+        if key in NO_DEADLINE and fig["median"] is None:
+            continue  # steps on arrival: a "jitter" only where a keep-alive ran
         assert _number(fig["median"]), (key, fig)
         assert _number(fig["min"]) and _number(fig["max"]), (key, fig)
         assert fig["min"] <= fig["median"] <= fig["max"], (key, fig)

@@ -170,7 +170,9 @@ def test_a_ctrl_c_in_the_exits_teardown_is_not_its_end(tmp_path):
     err = "".join(seen) + err
     assert proc.returncode == 0, (proc.returncode, err[-3000:])
     assert "Traceback" not in out + err, err[-3000:]
-    assert any(ln.startswith("flight summary: ") for ln in err.splitlines()), err[-2000:]
+    # the closing line, as text or (JSON logs off a terminal) as one more JSON line
+    assert any(ln.startswith("flight summary: ") or '"event": "flight summary"' in ln
+               for ln in err.splitlines()), err[-2000:]  # fmt: skip
     (folder,) = (tmp_path / "flights").iterdir()
     summary = json.loads((folder / "summary.json").read_text())
     _check_landed(folder, summary)
