@@ -59,6 +59,7 @@ log = structlog.get_logger("flyer")
 SHUTDOWN_TIMEOUT_S = 0.8  # the whole exit must fit in 1 s
 PARAMS_RESTORE_S = 0.3  # of that: vehicle.params_restore, beside the stop's zero setpoints
 STOP_SETPOINTS = 3  # zero-velocity setpoints sent on the way out
+STOP_ZEROS_MAX_S = 0.4  # of the exit's second: the most the stop waits for them
 STALL_S = 0.25  # a tick this late is a stall: skip ahead instead of catching up
 PLATFORM_PARK_S = 0.4  # of that second: the platform eases towards level, then STOP
 # a head sample that turns the head by more than this from the last aim's is a change: its
@@ -177,6 +178,7 @@ class Daemon:
         self._head_used: tuple[float, float] | None = None  # (yaw, pitch) rad of the last aim
         self._envelope_acts = False  # the last step's envelope pushed, braked or hovered
         self._envelope_arrivals = 0  # position packets that ran a step for the envelope
+        self._stop_zeros = 0  # zero setpoints sent by the stop's steps
         self._steer_commands = 0  # setpoints sent while steering, and when
         self._steer_first_s = math.nan
         self._steer_last_s = math.nan
@@ -282,7 +284,10 @@ class Daemon:
             self._stopping = True
             self.setpoints.arrive(self.stopped_s)
             self._wake.set()
-            await asyncio.sleep(STOP_SETPOINTS / self.cfg.vehicle.rate_hz + 0.01)
+            # counted, not timed: the keep-alive sends them (a busy machine takes longer)
+            end_s = time.monotonic() + STOP_ZEROS_MAX_S
+            while self._stop_zeros < STOP_SETPOINTS and time.monotonic() < end_s:
+                await asyncio.sleep(0.5 / self.cfg.vehicle.rate_hz)
         if self.params is not None:  # old parameter values back while the link (and an
             await self.params.restore(PARAMS_RESTORE_S)  # embedded vehicle) still run
         raise _Stop
@@ -631,6 +636,8 @@ class Daemon:
         self._record("reference", out.reference)
         if out.command is not None:
             self._send(out.command, out.sample if out.person else None)
+            if phase == Phase.STOPPING:
+                self._stop_zeros += 1
             if phase == Phase.STEER:
                 self._steer_commands += 1
                 if math.isnan(self._steer_first_s):

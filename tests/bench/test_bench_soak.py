@@ -49,5 +49,6 @@ def test_a_short_soak_runs_both_setups_and_reports_each(capsys):
         f = setups[name]["figures"]
         assert f["exit_status"] == 0, f["log_tail"]
         assert f["samples"] >= 4 and f["rss_kb_last"] > 20_000
-        assert f["tlog_bytes_last"] > 0 and f["open_files_last"] > f["open_files_first"]
+        # its link, records and ptys open (the first sample may come after they opened)
+        assert f["tlog_bytes_last"] > 0 and f["open_files_last"] > 3
         assert out["figures"][f"soak_{name}_open_files_last"]["median"] == f["open_files_last"]
