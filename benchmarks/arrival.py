@@ -7,7 +7,11 @@ receipts (benchmarks.vehicle_proc), flyer its bytes out (benchmarks.flyer_proc).
 Three rigs (benchmarks.rig.Rig), each run once per trigger (`--trigger arrival|tick`,
 `Daemon.FIXED_TICK`) in a round, the order alternating by round:
 - `cmd_rate`: the paddles at the command rate (30 Hz): `paddle_to_setpoint` (each
-  frame a setpoint used: written -> the first such setpoint's bytes),
+  frame a setpoint used: written -> the first such setpoint's bytes). The paddles'
+  clock runs slow by one period over the measured windows (`phase_swept`: 29.92 Hz over
+  the full run's 12 s): two clocks at exactly 30 Hz meet at a fixed phase, and the
+  fixed tick's wait is then whatever that phase was (21.0 and 1.30 ms in two rounds of
+  one run); swept, each run sees every phase once, as two devices' crystals do;
   `telemetry_to_platform`, `head_to_gimbal`, the stream;
 - `fast_hands`: the paddles at 50 Hz (the rig's rate) against 30 setpoints a second: a
   change of the hands (every 0.4-0.6 s; the first frame of a new position written ->
@@ -42,6 +46,7 @@ RIGS: dict[str, Rig] = {
     "fast_hands": Rig(paddle_hz=50.0),
     "radio": Rig(paddle_hz=50.0, radio=True, gimbal=False, head="moving", telemetry_hz=10.0),
 }
+PHASE_SWEPT = frozenset({"cmd_rate"})  # the paddles' phase against the tick swept (above)
 SMOKE_RIG = Rig(paddle_hz=50.0, radio=True, telemetry_hz=10.0, switch_s=0.25)
 HEAD_CHANGE_RAD = math.radians(15.0)  # the two poses are 30 deg of yaw apart
 STREAM_S = 10.0  # setpoints a second are counted over this long (the issue's 10 s)
@@ -328,10 +333,19 @@ def figures_of(per_round: list[dict[str, dict[str, Any]]]) -> dict[str, Any]:
     return figures
 
 
+def phase_swept(rig: Rig, span_s: float) -> Rig:
+    """`rig` with its paddles one period slower over `span_s`: their phase against a
+    clock at the nominal rate turns once in that time."""
+    hz = rig.paddle_hz
+    return dataclasses.replace(rig, paddle_hz=round(hz - 1.0 / span_s, 4))
+
+
 def measure(rounds: int, windows: int, window_s: float, smoke: bool = False,
             log: Any = None) -> dict[str, Any]:  # fmt: skip
     """`rounds` x every rig x both triggers; the figures and each run's details."""
-    rigs = {name: SMOKE_RIG for name in RIGS} if smoke else RIGS
+    rigs = {name: SMOKE_RIG for name in RIGS} if smoke else {
+        name: phase_swept(g, windows * window_s) if name in PHASE_SWEPT else g
+        for name, g in RIGS.items()}  # fmt: skip
     per_round: list[dict[str, dict[str, Any]]] = []
     failures: list[str] = []
     for r in range(rounds):

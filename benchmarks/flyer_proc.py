@@ -45,7 +45,7 @@ from typing import Any
 
 from flyer.clock import realtime_scheduled
 from flyer.config import load_config
-from flyer.daemon import Daemon, Phase, freeze_startup_objects
+from flyer.daemon import Daemon, Phase, prepare_process
 from flyer.latency.stats import RollingStats
 from flyer.latest import Latest
 from flyer.link import runtime
@@ -368,7 +368,7 @@ def _window(p: Probe, marks: dict[str, int], t0: float, t1: float, c0: float, c1
 
 async def _measure(args: argparse.Namespace) -> dict[str, Any]:
     cfg = load_config(args.config)
-    freeze_startup_objects()  # as flyer run does
+    prepare_process()  # as flyer run does
     d = BenchDaemon(cfg)
     p = _instrument(d)
     if args.view_clients >= 0:  # the browser view on, with this many pages (benchmarks.view)

@@ -11,6 +11,11 @@ Conditions, interleaved run by run so that the machine's drift falls on all alik
   (SCHED_FIFO; the browser at the normal policy), the rig's other answer: the kernel
   gives the tick its core the moment it wakes, whatever the browser is drawing.
 
+Every condition runs the fixed tick (`--trigger tick`, benchmarks.tick.FIXED_TICK): its
+jitter is what a view could disturb, and on arrival there is no fixed deadline to be
+late for (the 07:14 run of 2026-12-22 ran the view on arrival and got no jitter at all).
+What three pages cost the latencies from arrival is not measured yet.
+
 Figures: the tick's jitter p99 per condition (median over runs of each run's p99 over
 all its ticks),
 the ratios against `none` (target: at most 1.10), the setpoints' drift (none lost: the
@@ -25,14 +30,15 @@ from typing import Any
 
 from benchmarks.rig import RUN_FAILED, run_flyer
 from benchmarks.stats import pct, runs
-from benchmarks.tick import summarise
+from benchmarks.tick import FIXED_TICK, summarise
 
 RATIO_LIMIT = 1.10
 
 
 def _one(kind: str, clients: int, nice: int, realtime: bool, windows: int, window_s: float,
          wait_steer: bool) -> dict[str, Any]:  # fmt: skip
-    extra = ["--view-clients", str(clients), "--view-kind", kind, "--view-nice", str(nice)]
+    extra = [*FIXED_TICK, "--view-clients", str(clients), "--view-kind", kind,
+             "--view-nice", str(nice)]
     if realtime:
         extra.append("--realtime")
     out = run_flyer(30.0, windows, window_s, wait_steer=wait_steer, extra_args=extra)

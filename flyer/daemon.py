@@ -1,10 +1,10 @@
 """The daemon: one TaskGroup owning every task, wired from one config.
 
-Tasks: the vehicle link (receive), the GCS heartbeat, the paddle source, the control
-tick (mapping -> setpoint, on absolute deadlines of the monotonic clock), the
-platform/fan feedback, the status line, and in simulation the auto-takeoff sequence
-and the simulated vehicle itself. Shutdown is an event passed in by the caller;
-signal handlers only set it.
+Tasks: the vehicle link (receive), the GCS heartbeat, the paddle source, the head
+tracker, the control loop (each output on its input's arrival within its rate budget,
+flyer.control.pacer; or the bench's fixed tick, flyer.fixed_tick), the status line,
+and in simulation the auto-takeoff sequence and the simulated vehicle itself. Shutdown
+is an event passed in by the caller; signal handlers only set it.
 """
 
 from __future__ import annotations
@@ -13,13 +13,15 @@ import asyncio
 import contextlib
 import gc
 import math
+import sys
 import time
+from collections.abc import Callable
 from typing import Any, ClassVar
 
 import structlog
 from pymavlink.dialects.v20 import ardupilotmega as mav
 
-from flyer.clock import DeadlineTimer, Wakeup, realtime_scheduled, sleep_until
+from flyer.clock import DeadlineTimer, Wakeup, sleep_until
 from flyer.config import Config
 from flyer.control.pacer import Stream, hands_changed
 from flyer.control.tick import Controller, Phase, TickInputs, decide_phase
@@ -30,11 +32,11 @@ from flyer.devices.simulated import SimulatedRig, make_simulated_rig
 from flyer.devices.sources import (
     HeadSource,
     PaddleSource,
-    devices_summary,
     make_head_source,
     make_paddle_source,
     make_platform_output,
 )
+from flyer.fixed_tick import fixed_tick, tick_port
 from flyer.flight import FlightStats
 from flyer.latency.monitor import LinkLatency
 from flyer.latency.stats import RollingStats
@@ -47,6 +49,7 @@ from flyer.mapping.hands import HandsMapping
 from flyer.messages import FeedbackFrame, HeadPose, PaddleSample, VehicleState, VelocityCommand
 from flyer.records.gcs import GcsForwarder
 from flyer.records.writer import FlightRecorder, open_recorder
+from flyer.report import SteerCount, flight_summary, status_line
 from flyer.safety.envelope import Fence, fence_push, shape_with_pushes
 from flyer.safety.failsafe import Failsafes
 from flyer.safety.kill_switch import RECENTRE_KEY, RELEASE_KEY, watch_terminal_keys
@@ -60,11 +63,12 @@ SHUTDOWN_TIMEOUT_S = 0.8  # the whole exit must fit in 1 s
 PARAMS_RESTORE_S = 0.3  # of that: vehicle.params_restore, beside the stop's zero setpoints
 STOP_SETPOINTS = 3  # zero-velocity setpoints sent on the way out
 STOP_ZEROS_MAX_S = 0.4  # of the exit's second: the most the stop waits for them
-STALL_S = 0.25  # a tick this late is a stall: skip ahead instead of catching up
 PLATFORM_PARK_S = 0.4  # of that second: the platform eases towards level, then STOP
 # a head sample that turns the head by more than this from the last aim's is a change: its
 # gimbal command goes out at once (a tracker's noise is a few hundredths of a degree)
 HEAD_CHANGE_RAD = math.radians(0.5)
+# how long another thread may hold the interpreter while the loop waits for it (s)
+SWITCH_INTERVAL_S = 0.0005
 
 
 FAILSAFE_ACTIONS = {
@@ -78,41 +82,22 @@ FAILSAFE_ACTIONS = {
 }
 
 
-# Phases in which the fixed tick reads the vehicle's datagrams itself (FIXED_TICK, a UDP
-# link): flying, where nothing waits on an answer (arming and the takeoff come before).
-TICK_READS_LINK = frozenset({Phase.STEER, Phase.CLIMB})
-TICK_READS_LINK_MIN_HZ = 20.0
-
-
-def _signing_counts(codec: Any) -> dict[str, int] | None:
-    sig = codec.signing
-    if sig.secret_key is None:
-        return None
-    return {"good": sig.goodsig_count, "bad_signature": sig.badsig_count,
-            "rejected": sig.reject_count, "unsigned_allowed": sig.unsigned_count}  # fmt: skip
 
 
 class _Stop(Exception):
     """Raised inside the TaskGroup to end it when the shutdown event is set."""
 
 
-def freeze_startup_objects() -> None:
-    """Once per process, before flying: everything imported and configured so far lives as
-    long as the process (the pymavlink dialect alone is ~40k objects). Kept out of the
+def prepare_process() -> None:
+    """Once per process, before flying. Everything imported and configured so far lives
+    as long as the process (the pymavlink dialect alone is ~40k objects): kept out of the
     collector, an oldest-generation collection mid-flight costs far less than the 10-30 ms
-    a full pass over it takes, and does not land on a tick."""
+    a full pass over it takes. And the loop gets the interpreter back within
+    SWITCH_INTERVAL_S when an input arrives while the records' thread encodes a batch
+    (Python's default: up to 5 ms, the p99 of an arrival's path)."""
     gc.collect()
     gc.freeze()
-
-
-def _tick_port(source: Any) -> DevicePort | None:
-    """The device port of a source whose samples the tick may read itself, or None (a
-    scripted pilot, a UDP head tracker, a joystick sampled on its own clock)."""
-    port = getattr(source, "tick_port", None)
-    if isinstance(port, DevicePort):
-        port.drained_by_owner = True
-        return port
-    return None
+    sys.setswitchinterval(SWITCH_INTERVAL_S)
 
 
 class Daemon:
@@ -171,17 +156,18 @@ class Daemon:
         self.setpoints = Stream(rate_hz, rate_hz)
         self.frames = Stream(cfg.feedback.platform.max_frame_hz, rate_hz, reserve=0.0)
         self.aims = Stream(cfg.feedback.gimbal.rate_hz, rate_hz)
-        self._wake = Wakeup()  # an arrival wakes the control loop
+        self.wake = Wakeup()  # an arrival wakes the control loop
+        self._inline = False  # the control loop runs: arrivals may send their outputs
+        self._failed: Exception | None = None  # an output that raised in an arrival's callback
+        self.sent_inline = 0  # outputs sent in their arrival's own callback
         self._step_s = math.nan  # the last step, gimbal aim
         self._aim_s = math.nan
         self._hands_used: tuple[float, float] | None = None  # (left, right) deg of the last step
         self._head_used: tuple[float, float] | None = None  # (yaw, pitch) rad of the last aim
         self._envelope_acts = False  # the last step's envelope pushed, braked or hovered
-        self._envelope_arrivals = 0  # position packets that ran a step for the envelope
+        self.envelope_arrivals = 0  # position packets that ran a step for the envelope
         self._stop_zeros = 0  # zero setpoints sent by the stop's steps
-        self._steer_commands = 0  # setpoints sent while steering, and when
-        self._steer_first_s = math.nan
-        self._steer_last_s = math.nan
+        self.steering = SteerCount()  # setpoints sent while steering, and when
         self.last_command: VelocityCommand | None = None
         self.phase = Phase.WAITING
         self.takeoff = TakeoffState()
@@ -199,8 +185,8 @@ class Daemon:
         self._stopping = False
         self.kill = False  # operator kill switch: hover while set
         self._left_guided = False
-        self._status_commands = 0
-        self._status_t_s = 0.0
+        self.status_commands = 0  # the status line's rate: since its last line
+        self.status_t_s = 0.0
 
     @property
     def failsafes(self) -> Failsafes:
@@ -271,6 +257,8 @@ class Daemon:
             error = "; ".join(str(e) or type(e).__name__ for e in group.exceptions)
             raise
         finally:
+            if error is None and self._failed is not None:  # as the flight ended anyway
+                error = str(self._failed) or type(self._failed).__name__
             await self._shutdown(error)
         return self.summary()
 
@@ -282,8 +270,7 @@ class Daemon:
             # Stop steering while every task still runs: the steps themselves send the
             # zero-velocity setpoints (each its own, never a stale one), the first now.
             self._stopping = True
-            self.setpoints.arrive(self.stopped_s)
-            self._wake.set()
+            self._arrived(self.setpoints, self.stopped_s)
             # counted, not timed: the keep-alive sends them (a busy machine takes longer)
             end_s = time.monotonic() + STOP_ZEROS_MAX_S
             while self._stop_zeros < STOP_SETPOINTS and time.monotonic() < end_s:
@@ -394,8 +381,8 @@ class Daemon:
         self.paddle_source = make_paddle_source(self.cfg, self._seen_state, self.rig)
         self.head_source = make_head_source(self.cfg, self.rig)
         if self.FIXED_TICK:  # before the ports open: they then never wake the loop
-            self._tick_paddle_port = _tick_port(self.paddle_source)
-            self._tick_head_port = _tick_port(self.head_source)
+            self._tick_paddle_port = tick_port(self.paddle_source)
+            self._tick_head_port = tick_port(self.head_source)
         if self.head_source is not None:
             tg.create_task(self.head_source.run(self.head), name="head")
         self.platform_out = make_platform_output(self.cfg, self.rig)
@@ -423,7 +410,7 @@ class Daemon:
         the pure controller and writes the bytes."""
         try:
             if self.FIXED_TICK:
-                await self._fixed_tick()
+                await fixed_tick(self)
             else:
                 await self._on_arrival()
         finally:
@@ -432,80 +419,116 @@ class Daemon:
                 link.own_reads(False)
 
     async def _on_arrival(self) -> None:
-        """Each output when what it shows arrives, within its budget: the setpoint after a
-        paddle sample (or a packet the envelope must judge, a mode change), the platform
-        frame after a packet of the vehicle's motion, the gimbal after a head sample or a
-        new command; each also at its keep-alive deadline when nothing arrives."""
-        steps, aims, frames, wake = self.setpoints, self.aims, self.frames, self._wake
-        gimbal = self.gimbal_out
-        while True:
-            now_s = time.monotonic()
-            step_s = steps.due_s(now_s)
-            if step_s <= now_s:
-                if not steps.pending:  # a keep-alive: how late its deadline ran
-                    self.tick_lateness.add(now_s - steps.deadline_s())
-                self._step(now_s)
-                steps.sent(now_s)
-                if gimbal is not None:  # the camera's base follows the command: a repeat,
-                    aims.arrive(now_s, changed=False)  # the head's turns keep a token
-                step_s = steps.due_s(now_s)
-            aim_s = math.inf
-            if gimbal is not None and self.phase != Phase.WAITING:
-                aim_s = aims.due_s(now_s)
-                if aim_s <= now_s:
-                    self._aim(now_s)
-                    aims.sent(now_s)
-                    aim_s = aims.due_s(now_s)
-            frame_s = frames.due_s(now_s)
-            if frame_s <= now_s:
-                self._feedback_step(now_s)
-                frames.sent(now_s)
-                frame_s = frames.due_s(now_s)
-            await wake.wait_until(min(step_s, aim_s, frame_s))
+        """What the arrivals' callbacks could not send at once (its token not yet earned),
+        and each output's keep-alive when nothing arrives (`_arrived` sends the rest)."""
+        self._inline = True
+        try:
+            while True:
+                now_s = time.monotonic()
+                when_s = math.inf
+                for stream in (self.setpoints, self.aims, self.frames):
+                    if self._failed is not None:  # an output raised in a callback
+                        raise self._failed
+                    if stream is self.aims and not self._aiming():
+                        continue
+                    due_s = stream.due_s(now_s)
+                    if due_s <= now_s:
+                        self._emit(stream, now_s)
+                        due_s = stream.due_s(now_s)
+                    when_s = min(when_s, due_s)
+                await self.wake.wait_until(when_s)
+        finally:
+            self._inline = False
+
+    def _aiming(self) -> bool:
+        return self.gimbal_out is not None and self.phase != Phase.WAITING
+
+    def _emit(self, stream: Stream, now_s: float) -> None:
+        """One output of `stream` now: the setpoint, the gimbal command or the frame."""
+        if stream is self.setpoints:
+            if not stream.pending:  # a keep-alive: how late its deadline ran
+                self.tick_lateness.add(now_s - stream.deadline_s())
+            self._step(now_s)
+            stream.sent(now_s)
+            if self.gimbal_out is not None:  # the camera's base follows the command: a
+                self._arrived(self.aims, now_s, changed=False)  # repeat; a turn keeps a token
+            return
+        if stream is self.aims:
+            self._aim(now_s)
+        else:
+            self._feedback_step(now_s)
+        stream.sent(now_s)
 
     # ------------------------------------------------------------- arrivals
     def _listen(self) -> None:
-        """Arrivals tell the control loop (not with FIXED_TICK: its deadlines decide)."""
+        """Arrivals run their outputs (not with FIXED_TICK: its deadlines decide)."""
         assert self.session is not None
-        self.paddles.listener = self._paddles_arrived
-        self.head.listener = self._head_arrived
-        self.session.on_state = self._vehicle_arrived
+        self.paddles.listener = self._guarded(self._paddles_arrived)
+        self.head.listener = self._guarded(self._head_arrived)
+        self.session.on_state = self._guarded(self._vehicle_arrived)
+
+    def _guarded(self, take: Callable[[Any, float], None]) -> Callable[[Any, float], None]:
+        """`take` as an input's callback: what it raises goes to the control loop, which
+        raises it (the flight ends as for a failure of its own), never to the source's
+        handler (the link's and the ports' log it and go on)."""
+
+        def callback(value: Any, t_s: float) -> None:
+            try:
+                take(value, t_s)
+            except Exception as e:
+                if self._failed is None:
+                    self._failed = e
+                    log.error("an output failed in its input's callback", exc_info=e)
+                self.wake.set()
+
+        return callback
+
+    def _arrived(self, stream: Stream, t_s: float, changed: bool = True) -> bool:
+        """An input for `stream` arrived: its output goes now, in the input's own callback
+        (no turn of the loop between the bytes in and the bytes out), if its token is
+        there (True); else the control loop sends it when the token is earned."""
+        stream.arrive(t_s, changed)
+        if not stream.pending:  # a repeat without a token to spare: skipped
+            return False
+        now_s = time.monotonic()
+        if (self._inline and self._failed is None and stream.due_s(now_s) <= now_s
+                and (stream is not self.aims or self._aiming())):  # fmt: skip
+            self._emit(stream, now_s)
+            return True  # the loop's wait stands: at worst it wakes to find nothing due
+        self.wake.set()
+        return False
 
     def _paddles_arrived(self, sample: PaddleSample, t_s: float) -> None:
         if self._stopping:  # the stop's zeros go at the keep-alive: no hands in them
             return
         changed = hands_changed(sample.left_deg, sample.right_deg, self._hands_used,
                                 self.cfg.inputs.paddles.change_deg)  # fmt: skip
-        self.setpoints.arrive(t_s, changed)
-        self._wake.set()
+        self.sent_inline += self._arrived(self.setpoints, t_s, changed)
 
     def _head_arrived(self, pose: HeadPose, t_s: float) -> None:
         # a turn of the head goes out at once; a head held still only with a token to spare
         used = self._head_used
         changed = used is None or max(abs(pose.yaw_rad - used[0]),
                                       abs(pose.pitch_rad - used[1])) > HEAD_CHANGE_RAD  # fmt: skip
-        self.aims.arrive(t_s, changed)
-        self._wake.set()
+        self.sent_inline += self._arrived(self.aims, t_s, changed)
 
     def _vehicle_arrived(self, kind: str, t_s: float) -> None:
-        """A vehicle packet the state took: the platform shows its motion now; the
-        envelope judges its position now (first while it pushes or brakes); a mode or
-        armed change ends or starts the steering now."""
+        """A vehicle packet the state took: the envelope judges its position now (first
+        while it pushes or brakes), the platform shows its motion now; a mode or armed
+        change ends or starts the steering now."""
         if kind == "HEARTBEAT":
             if self._decide_phase() != self.phase:  # GUIDED left or entered, disarmed...
-                self.setpoints.arrive(t_s)
-                self._wake.set()
+                self.sent_inline += self._arrived(self.setpoints, t_s)
             return
         if kind == "GLOBAL_POSITION_INT":
+            if self._envelope_would_act():  # the floor's push before the person's frame
+                self.envelope_arrivals += 1
+                self.sent_inline += self._arrived(self.setpoints, t_s)
             s = self.session
             if s is not None and s.velocity_t_s == t_s:  # its velocity was taken: no
-                self.frames.arrive(t_s)  # LOCAL_POSITION_NED's finer one (an old autopilot)
-            if self._envelope_would_act():
-                self.setpoints.arrive(t_s)
-                self._envelope_arrivals += 1
+                self.sent_inline += self._arrived(self.frames, t_s)  # LOCAL_POSITION_NED's
         else:  # ATTITUDE (yaw rate), LOCAL_POSITION_NED (velocity): what the platform shows
-            self.frames.arrive(t_s)
-        self._wake.set()
+            self.sent_inline += self._arrived(self.frames, t_s)
 
     def _envelope_would_act(self) -> bool:
         """Whether the floor or the fence would change the last command at the vehicle's
@@ -522,61 +545,6 @@ class Daemon:
         env = shape_with_pushes(cmd, pushes, v.north_m, v.east_m, v.relative_alt_m, v.yaw_rad,
                                 safety, floor=self.phase == Phase.STEER)  # fmt: skip
         return env.cmd != cmd or pushes[0] != Fence.INSIDE
-
-    # ------------------------------------------------------------- the fixed tick
-    async def _fixed_tick(self) -> None:
-        """The bench's baseline (FIXED_TICK): every step at absolute deadlines of
-        `vehicle.rate_hz`; the tick reads the paddle and head ports and, flying, the
-        vehicle's datagrams itself, and sends the gimbal's and the platform's after its
-        setpoint. An input waits for the next deadline: half a period on average."""
-        s = self.session
-        assert s is not None
-        period_s = 1.0 / self.cfg.vehicle.rate_hz
-        one_wake = self.ONE_WAKE_DEADLINE
-        if one_wake is None:
-            one_wake = realtime_scheduled()
-        timer = DeadlineTimer.open() if one_wake else None
-        paddle_port, head_port = self._tick_paddle_port, self._tick_head_port
-        # Not at a low rate: the socket's buffer (~256 small datagrams on loopback, fewer
-        # on a network card) must hold a whole period's telemetry.
-        link_ownable = (s.endpoint.can_own_reads
-                        and self.cfg.vehicle.rate_hz >= TICK_READS_LINK_MIN_HZ)  # fmt: skip
-        deadline = time.monotonic()
-        try:
-            while True:
-                if self._tick_link is not None:  # the vehicle's telemetry since the last tick
-                    self._tick_link.drain()
-                if paddle_port is not None:  # after the link's: the hand's newest, last
-                    paddle_port.drain()
-                now_s = time.monotonic()
-                self._step(now_s)
-                owned = self._tick_link is not None
-                if link_ownable and owned != (self.phase in TICK_READS_LINK):
-                    # flying: the tick reads the vehicle's datagrams itself; otherwise (the
-                    # start, the takeoff's commands, the stop) the loop, answers at once
-                    if self._tick_link is None and s.endpoint.own_reads(True):
-                        self._tick_link = s.endpoint
-                    elif self._tick_link is None:  # no arrival stamps here: the loop reads
-                        link_ownable = False
-                    else:
-                        s.endpoint.own_reads(False)
-                        self._tick_link = None
-                if head_port is not None:
-                    head_port.drain()
-                if self.gimbal_out is not None and self.phase != Phase.WAITING:
-                    self._aim(now_s)
-                self._feedback_step(time.monotonic())
-                deadline += period_s
-                if deadline - time.monotonic() < -STALL_S:
-                    # a stall (the machine paused us): re-anchor rather than burst. Anything
-                    # shorter is caught up, so no tick is lost and the rate does not drift.
-                    self.tick_overruns += 1
-                    deadline = time.monotonic() + period_s
-                await self._wait_deadline(timer, deadline)
-                self.tick_lateness.add(time.monotonic() - deadline)
-        finally:
-            if timer is not None:
-                timer.close()
 
     async def _wait_deadline(self, timer: DeadlineTimer | None, deadline_s: float) -> None:
         """The fixed tick's wait (the bench marks a tick's end here): one wake-up on the
@@ -639,10 +607,7 @@ class Daemon:
             if phase == Phase.STOPPING:
                 self._stop_zeros += 1
             if phase == Phase.STEER:
-                self._steer_commands += 1
-                if math.isnan(self._steer_first_s):
-                    self._steer_first_s = now_s
-                self._steer_last_s = now_s
+                self.steering.sent(now_s)
         if out.climb_done and not self.takeoff.done:
             self.takeoff.done = True
             log.info("takeoff complete", alt_m=round(s.relative_alt_m, 1))
@@ -780,100 +745,7 @@ class Daemon:
                 self._record("latency", **self.session.latency.status())
 
     def status(self) -> dict[str, Any]:
-        s = self.session
-        now_s = time.monotonic()
-        sent = s.counters.commands_sent if s else 0
-        dt_s = max(1e-9, now_s - self._status_t_s) if self._status_t_s else math.nan
-        rate = (sent - self._status_commands) / dt_s if self._status_t_s else math.nan
-        self._status_commands, self._status_t_s = sent, now_s
-        alt = s.relative_alt_m if s else math.nan
-        speed = s.groundspeed_mps if s else math.nan
-        return {
-            "phase": str(self.phase),
-            "link": "LINK LOST" if self.failsafes.telemetry_lost else "ok",
-            "failsafes": ",".join(self.failsafes.active_kinds()) or None,
-            "rate_hz": round(rate, 1) if math.isfinite(rate) else None,
-            "mode": s.mode_name if s else "?",
-            "armed": bool(s and s.armed),
-            "alt_m": round(alt, 1) if math.isfinite(alt) else None,
-            "speed_mps": round(speed, 1) if math.isfinite(speed) else None,
-            **self.flight.status_fields(),  # sustained_mps, wind_mps, wind_from_deg
-            **(s.latency.status() if s else {}),
-        }
+        return status_line(self)
 
-    # ------------------------------------------------------------- summary
     def summary(self) -> dict[str, Any]:
-        s = self.session
-        end_s = self.stopped_s if math.isfinite(self.stopped_s) else time.monotonic()
-        duration_s = max(0.0, end_s - self.started_s)
-        sent = s.counters.commands_sent if s else 0
-        out: dict[str, Any] = {
-            "duration_s": round(duration_s, 3),
-            "commands_sent": sent,
-            "command_rate_hz": round(sent / duration_s, 3) if duration_s > 0 else 0.0,
-            "telemetry_messages": s.counters.telemetry_messages if s else 0,
-            **self.flight.as_dict(),
-            "controller_mode": self.cfg.controller.mode,
-            "failsafes": self.failsafes.summary(self.started_s, end_s),
-            # implausible telemetry, by message and reason (flyer/vehicle/plausibility.py)
-            "telemetry_rejected": s.gate.summary() if s else {},
-            **(s.latency if s else LinkLatency()).summary(),  # rtt_ms, loss_pct, ...
-            "flight_dir": str(self.recorder.folder) if self.recorder else None,
-            # the setpoints while steering alone (the takeoff sends none: the whole run's
-            # rate is lower by its share)
-            "command_rate_steering_hz": (
-                round((self._steer_commands - 1) / (self._steer_last_s - self._steer_first_s), 3)
-                if self._steer_commands > 1 and self._steer_last_s > self._steer_first_s
-                else None
-            ),
-            # when each output went: on an arrival or at its keep-alive deadline
-            "pacing": {
-                "trigger": "fixed_tick" if self.FIXED_TICK else "arrival",
-                "setpoints": self.setpoints.stats(),
-                "platform_frames": self.frames.stats(),
-                "gimbal_commands": self.aims.stats(),
-                "wakeups_by_arrival": self._wake.wakeups,
-                "envelope_arrivals": self._envelope_arrivals,
-            },
-            "ticks": self.ticks,
-            "tick_overruns": self.tick_overruns,
-            "tick_lateness_ms": self.tick_lateness.summary(1e3),
-            "first_setpoint_after_heartbeat_ms": (
-                round((self.first_command_s - s.first_heartbeat_t_s) * 1000, 1)
-                if s and math.isfinite(self.first_command_s)
-                else None
-            ),
-            "takeoff": {
-                "enabled": self.cfg.vehicle.auto_takeoff.enabled,
-                "done": self.takeoff.done,
-                "refusals": dict(self.takeoff.refusals),
-            },
-            "link": {
-                "url": str(s.endpoint.url) if s else None,
-                "packets_in": s.endpoint.stats.packets_in if s else 0,
-                "packets_out": s.endpoint.stats.packets_out if s else 0,
-                "bad_packets": s.endpoint.stats.bad_packets if s else 0,
-                "foreign_packets": s.counters.foreign_packets if s else 0,
-                # the vehicle's system, another component (gimbal, camera): not its state
-                "other_component_packets": s.counters.other_component if s else 0,
-                "signing": _signing_counts(s.endpoint.mav) if s else None,
-                # why the vehicle ignored flyer, as said once (flyer/vehicle/diagnosis.py)
-                "ignored_because": s.watch.said if s else None,
-            },
-            "devices": devices_summary(
-                paddles=self.paddle_source, head=self.head_source,
-                platform=self.platform_out, gimbal=self.gimbal_out,
-            ),
-        }
-        if self.params is not None:  # vehicle_limits, vehicle_params, turn_authority
-            out.update(self.params.summary())
-        if self.sim is not None:  # what the embedded vehicle received
-            out["sim_vehicle"] = {
-                "setpoints": self.sim.setpoints.total,  # soak: totals, the records are windows
-                "gimbal_commands": self.sim.gimbal.total,
-            }
-        if self.radio is not None:  # what the emulated radio carried and dropped
-            out["radio_emulator"] = self.radio.stats()
-        if self.rig is not None:  # what the fake devices sent and got
-            out["sim_devices"] = self.rig.stats()
-        return out
+        return flight_summary(self)

@@ -9,6 +9,7 @@ import contextlib
 import copy
 import gc
 import signal
+import sys
 from collections.abc import AsyncIterator, Callable
 from dataclasses import dataclass
 from pathlib import Path
@@ -57,11 +58,14 @@ def _logging_as_it_was() -> Any:
 @pytest.fixture(autouse=True)
 def _collector_as_it_was() -> Any:
     """`flyer run` in process freezes every object alive (flyer.daemon's
-    freeze_startup_objects, once per process): in a test worker that would keep each
-    earlier test's garbage out of the collector for good."""
+    prepare_process, once per process): in a test worker that would keep each
+    earlier test's garbage out of the collector for good. Its switch interval is put
+    back too."""
+    interval_s = sys.getswitchinterval()
     yield
     if gc.get_freeze_count():
         gc.unfreeze()
+    sys.setswitchinterval(interval_s)
 
 
 @pytest.fixture(autouse=True)

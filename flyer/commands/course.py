@@ -303,7 +303,7 @@ def cmd_course_live(args: argparse.Namespace, cfg: Any, course: Any) -> int:
     from flyer import logs
     from flyer.cli import install_signals, run_reporting_link_errors
     from flyer.course.live import fly_live_course, paddles_device
-    from flyer.daemon import freeze_startup_objects
+    from flyer.daemon import prepare_process
     from flyer.link.mavlink import LinkError
     from flyer.view.server import ViewError, parse_view_address
 
@@ -333,7 +333,7 @@ def cmd_course_live(args: argparse.Namespace, cfg: Any, course: Any) -> int:
     if problem is not None:
         return _fail(prog, problem)
     logs.configure(cfg.logging.level, cfg.logging.json_logs)
-    freeze_startup_objects()
+    prepare_process()
     host, port = view_at
     print(f"{prog}: subject {args.subject}, {cfg.controller.mode} mapping, "
           f"{cfg.inputs.paddles.source} input, {len(course.waypoints)} waypoints; pilot view "

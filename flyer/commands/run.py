@@ -69,7 +69,7 @@ def cmd_run(args: argparse.Namespace) -> int:
             print(f"--view: {exc}", file=sys.stderr)
             return EXIT_USAGE
     from flyer import logs
-    from flyer.daemon import Daemon, freeze_startup_objects
+    from flyer.daemon import Daemon, prepare_process
     from flyer.link.mavlink import LinkError
 
     logs.configure(cfg.logging.level, args.json_logs or cfg.logging.json_logs)
@@ -105,7 +105,7 @@ def cmd_run(args: argparse.Namespace) -> int:
         if problem is not None:
             print(f"flyer: {problem}", file=sys.stderr)
             return EXIT_USAGE
-    freeze_startup_objects()
+    prepare_process()
 
     async def main() -> dict[str, Any]:
         stop = asyncio.Event()

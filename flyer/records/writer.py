@@ -62,7 +62,7 @@ MAX_PENDING_BYTES = 16 << 20  # about a minute of a 30 Hz flight, if the disk st
 EVENT_BYTES_ESTIMATE = 160  # an event line, for the memory bound (encoded in the thread)
 CLOSE_TIMEOUT_S = 0.5
 # Longer than a packet can wait unread: one period of a link the tick owns (20 Hz at the
-# lowest, TICK_READS_LINK_MIN_HZ), with room for a late tick.
+# lowest, flyer.fixed_tick.TICK_READS_LINK_MIN_HZ), with room for a late tick.
 TLOG_HOLDBACK_S = 0.1
 # High-rate kinds are thinned to this period (s); every other kind is kept whole. The tlog
 # keeps every setpoint and every telemetry packet anyway.

@@ -49,11 +49,12 @@ def test_run_for_a_duration_writes_the_summary(tmp_path):
     # --duration 12, then the stop's path (bounded by its own timeouts; how long it takes
     # on a busy machine is the benchmark's figure)
     assert 11.5 < s["duration_s"] < 12.0 + 5.0
-    # one setpoint a tick at most, 30 Hz for 12 s; none before GUIDED and none while the
-    # takeoff spools up and leaves the ground (ArduCopter: about 3 s), the rest streamed:
-    # counted against the ticks the daemon ran (a tick a busy machine stalls is skipped)
-    assert s["commands_sent"] <= s["ticks"] <= 365
-    assert s["commands_sent"] > 0.5 * s["ticks"] > 0
+    # one setpoint a step at most, within 30 a second (+ the bucket's burst of 3); none
+    # before GUIDED and none while the takeoff spools up and leaves the ground (about 3 s,
+    # longer on a busy machine), then streamed: judged on the steering's own counters
+    # and clock, not on a share of the run that a slow takeoff decides
+    assert 0 < s["commands_sent"] <= s["ticks"] <= 30 * (s["duration_s"] + 1.0) + 3  # + the stop
+    assert 15.0 < s["command_rate_steering_hz"] <= 31.0
     assert s["telemetry_messages"] > 300
     assert s["distance_flown_m"] > 20
     assert s["controller_mode"] == "attitude"

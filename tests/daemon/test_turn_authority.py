@@ -8,7 +8,7 @@ import asyncio
 import math
 
 import pytest
-from flight_windows import told_to_fly_at_speed
+from flight_windows import SETTLE_S, told_to_fly_at_speed
 
 from flyer.daemon import Daemon, Phase
 from flyer.link.url import parse_link_url
@@ -41,8 +41,14 @@ async def _fly(cfg, *, turn_authority: bool = True, steer_s: float = STEER_S):
         vtask.cancel()
     # where the vehicle had been told to fly at speed (tests/flight_windows.py): a tick
     # so late on a busy machine that the daemon hovered does not count as a stall
+    # And where the pilot's hands reached the daemon: a sample so late on a busy machine
+    # that the hands went level (input_lost: straight and level) is not the figure-8
+    # that the verdicts are about, during the episode and for SETTLE_S after it.
+    lost = [(ep.started_s, ep.ended_s if math.isfinite(ep.ended_s) else math.inf)
+            for ep in daemon.failsafes.episodes if ep.kind in ("input_lost", "input_hover")]
     speeds = sorted(math.hypot(s.vn_mps, s.ve_mps) for s in told_to_fly_at_speed(vehicle, t0)
-                    if s.t_s <= t1)  # fmt: skip
+                    if s.t_s <= t1 and not any(a <= s.t_s <= b + SETTLE_S
+                                               for a, b in lost))  # fmt: skip
     assert len(speeds) > 50
     return summary, speeds
 

@@ -58,13 +58,30 @@ async def test_each_output_goes_when_its_input_arrives(fly, make_config):
     await flight.until(lambda: d.paddles.listener is not None, 5, "listening")
     arrived = d.paddles.listener
 
+    # (arrival, whether its output was written before its callback returned)
+    change_calls: list[tuple[float, bool]] = []
+    packet_calls: list[tuple[str, bool]] = []
+
     def paddles(sample, t_s):
-        if hands_changed(sample.left_deg, sample.right_deg, d._hands_used,
-                         cfg.inputs.paddles.change_deg):  # fmt: skip
+        change = hands_changed(sample.left_deg, sample.right_deg, d._hands_used,
+                               cfg.inputs.paddles.change_deg)  # fmt: skip
+        if change:
             changes.add(t_s)
+        before = len(steps)
         arrived(sample, t_s)
+        if change and d.phase == Phase.STEER:
+            change_calls.append((t_s, len(steps) > before))
 
     d.paddles.listener = paddles
+    on_state = d.session.on_state
+
+    def state(kind, t_s):
+        before = len(frames)
+        on_state(kind, t_s)
+        if kind in ("ATTITUDE", "LOCAL_POSITION_NED") and d.phase == Phase.STEER:
+            packet_calls.append((kind, len(frames) > before))
+
+    d.session.on_state = state
     await flight.until(lambda: d.phase == Phase.STEER, 20, "steering")
     await flight.until(lambda: any(r.phase == Phase.STEER for r in steps), 5, "a step")
     steer_s = min(r.t_s for r in steps if r.phase == Phase.STEER)
@@ -99,8 +116,15 @@ async def test_each_output_goes_when_its_input_arrives(fly, make_config):
     assert sum(r.on_arrival for r in steer_frames) > 0.9 * len(steer_frames) > 100
     steer_aims = [r for r in aims if r.phase == Phase.STEER]
     assert sum(r.on_arrival for r in steer_aims) > 0.9 * len(steer_aims) > 100
+    # Sent in the arrival's own callback (no turn of the loop between): the setpoint of a
+    # change of the hands, the platform's frame of a packet of the vehicle's motion, as
+    # long as the token is there (the fixed tick and a loop that waits for its next turn
+    # send none in the callback).
+    assert sum(inline for _, inline in change_calls) > 0.8 * len(change_calls) > 30
+    assert sum(inline for _, inline in packet_calls) > 0.8 * len(packet_calls) > 100
     pacing = summary["pacing"]
     assert pacing["trigger"] == "arrival"
+    assert pacing["sent_in_arrival_callback"] > 0
     assert pacing["setpoints"]["on_arrival"] > pacing["setpoints"]["on_deadline"]
     # the platform within its device's frame rate, the gimbal within its own
     f_span_s = steer_frames[-1].t_s - steer_frames[0].t_s
@@ -116,7 +140,41 @@ async def test_the_floor_judges_each_position_packet_as_it_arrives(fly, make_con
     flight = await fly(cfg)
     d = flight.daemon
     await flight.until(lambda: d.phase == Phase.STEER, 20, "steering")
-    await flight.until(lambda: d._envelope_arrivals > 20, 40, "the dive reaching the floor")
+    await flight.until(lambda: d.envelope_arrivals > 20, 40, "the dive reaching the floor")
     summary = await flight.finish()
     assert summary["pacing"]["envelope_arrivals"] > 20
     assert summary["min_altitude_m"] > cfg.safety.floor_m - cfg.safety.floor_margin_m - 1.0
+
+
+async def test_an_output_that_fails_in_its_arrivals_callback_ends_the_flight(fly, make_config):
+    # The frame is written inside the packet's dispatch; the link's handler would log and
+    # swallow what it raises. It must end the flight as a failure of the control loop
+    # does: the TaskGroup fails, the stop sends its zero setpoints, the error comes out.
+    cfg = make_config(**SIM_DEVICES)
+    flight = await fly(cfg)
+    d = flight.daemon
+    await flight.until(lambda: d.phase == Phase.STEER, 20, "steering")
+    real, on_state = d._feedback_step, d.session.on_state
+    in_callback = False
+
+    def state(kind, t_s):
+        nonlocal in_callback
+        in_callback = True
+        try:
+            on_state(kind, t_s)
+        finally:
+            in_callback = False
+
+    def broken(now_s: float) -> None:
+        if in_callback:  # only there: the control loop's own frames still work
+            raise RuntimeError("platform mapping bug")
+        real(now_s)
+
+    d.session.on_state, d._feedback_step = state, broken
+    try:
+        await flight.until(lambda: False, 10, "the failure")
+    except* RuntimeError as group:
+        assert "platform mapping bug" in str(group.exceptions[0])
+    last = list(flight.vehicle.setpoints)[-3:]  # what the vehicle got last: zeros
+    assert len(last) == 3
+    assert all(abs(r.vx_mps) + abs(r.vy_mps) + abs(r.vz_mps) < 1e-9 for r in last), last
