@@ -23,8 +23,8 @@ run-angular: $(STAMP)
 	$(BIN)/flyer run --config configs/sim-angular.yaml $(ARGS)
 
 ## The test suite (what CI runs), then ruff. Three workers: the tests mostly wait on
-## simulated flights; about 11 minutes on two cores (10 min 6 s measured), nearer 15 on a
-## busy machine.
+## simulated flights; about 18 minutes on two cores (CI's whole run 1104 s at the last
+## stop), nearer 20 on a busy machine (test-loaded: 1181 s, 2026-12-22).
 test: $(STAMP)
 	$(BIN)/python -m pytest -n 3
 	$(BIN)/ruff check flyer tests benchmarks
@@ -42,8 +42,8 @@ test-loaded: $(STAMP)
 lint: $(STAMP)
 	$(BIN)/ruff check flyer tests benchmarks
 
-## The benchmark (docs/performance.md): about 23 minutes on 2 cores (the view's rounds a
-## third of it); ARGS=--quick about 10 (10 min 22 s measured on a quiet machine),
+## The benchmark (docs/performance.md): about 30 minutes on 2 cores (1834 s measured; the
+## view's rounds a third of it); ARGS=--quick about 10 (10 min 22 s measured on a quiet machine),
 ## ARGS=--smoke under a minute, ARGS="--only view" 10. A part that cannot run here (no
 ## browser, no MAVProxy) is said and skipped; the rest is measured and written.
 ## MAVProxy goes into the venv for the router comparison only; if it cannot be
