@@ -1,7 +1,7 @@
 """`python -m benchmarks`: every measurement, a table on the terminal, a JSON file.
 
-    python -m benchmarks              # the full run (about 22 minutes on 2 cores)
-    python -m benchmarks --quick      # about 10 minutes (10 min 22 s on 2 cores), fewer, shorter
+    python -m benchmarks              # the full run (27-31 minutes on 2 cores: 1612 s, 1834 s)
+    python -m benchmarks --quick      # about 13 minutes on 2 cores, fewer, shorter
     python -m benchmarks --only view  # the view's cost alone (10 minutes; 5 with --quick)
     python -m benchmarks --only arrival  # the latencies from arrival alone (issue 22)
     python -m benchmarks --only soak  # 20 minutes of flyer run, memory and CPU (--soak-minutes)
@@ -288,7 +288,7 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="python -m benchmarks", description=__doc__,
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
     mode = ap.add_mutually_exclusive_group()
-    mode.add_argument("--quick", action="store_true", help="shorter runs (about 10 minutes)")
+    mode.add_argument("--quick", action="store_true", help="shorter runs (about 13 minutes)")
     mode.add_argument("--smoke", action="store_true", help="tiny sizes, seconds (the tests)")
     ap.add_argument("--out", type=Path, default=DEFAULT_OUT, help=f"JSON file ({DEFAULT_OUT})")
     ap.add_argument("--no-mavproxy", action="store_true", help="skip the MAVProxy path")

@@ -16,6 +16,7 @@ from pathlib import Path
 
 import pytest
 import yaml
+from ctrl_c import sigint_as_in_a_terminal
 
 from flyer.daemon import STOP_SETPOINTS
 from flyer.records.events import read_events
@@ -38,7 +39,8 @@ def _config(tmp_path: Path) -> Path:
 def _popen(argv: list[str]) -> subprocess.Popen:
     env = {**os.environ, "PYTHONUNBUFFERED": "1", "PYTHONPATH": str(ROOT)}
     return subprocess.Popen([sys.executable, *argv], cwd=ROOT, stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE, text=True, env=env)  # fmt: skip
+                            stderr=subprocess.PIPE, text=True, env=env,
+                            preexec_fn=sigint_as_in_a_terminal)  # fmt: skip
 
 
 def _read_until(proc: subprocess.Popen, seen: list[str], word: str) -> None:

@@ -12,6 +12,7 @@ import tty
 from pathlib import Path
 
 import pytest
+from ctrl_c import sigint_as_in_a_terminal
 
 from flyer.cli import main
 from flyer.commands.latency_test import LinkSpec, SweepPlan, parse_link, run_sweep
@@ -23,7 +24,8 @@ def _flyer(*args: str, env_extra: dict | None = None, **kw) -> subprocess.Popen:
     env = {**os.environ, "PYTHONPATH": str(ROOT), **(env_extra or {})}
     return subprocess.Popen(
         [sys.executable, "-m", "flyer", *args],
-        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env, cwd=ROOT, **kw,
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env, cwd=ROOT,
+        preexec_fn=sigint_as_in_a_terminal, **kw,
     )  # fmt: skip
 
 

@@ -13,6 +13,7 @@ from pathlib import Path
 
 import pytest
 import yaml
+from ctrl_c import sigint_as_in_a_terminal
 
 import flyer.preflight.checks as checks_module
 import flyer.preflight.observe as observe_module
@@ -41,7 +42,8 @@ def _ctrl_c(argv, *when, merged=False):
     env = {**os.environ, "PYTHONUNBUFFERED": "1"}
     proc = subprocess.Popen(
         [sys.executable, "-m", "flyer", *argv], cwd=ROOT, stdout=subprocess.PIPE,
-        stderr=subprocess.STDOUT if merged else subprocess.PIPE, text=True, env=env)
+        stderr=subprocess.STDOUT if merged else subprocess.PIPE, text=True, env=env,
+        preexec_fn=sigint_as_in_a_terminal)
     seen = []
     try:
         stream = proc.stdout if merged else proc.stderr
@@ -124,7 +126,8 @@ def test_ctrl_c_after_the_verdict_changes_nothing(tmp_path, verdict):
     proc = subprocess.Popen(
         [sys.executable, "-m", "flyer", "preflight", "--config", cfg, "--wait-s", "3",
          "--devices-s", "1", "--json", str(fifo)],
-        cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
+        cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env,
+        preexec_fn=sigint_as_in_a_terminal)
     fd = -1
     try:
         assert proc.stdout is not None
@@ -181,7 +184,8 @@ def test_ctrl_c_in_the_exits_teardown_is_not_its_end(tmp_path):
     proc = subprocess.Popen(
         [sys.executable, "-c", HELD_IN_TEARDOWN, str(hold), "preflight", "--config", SIM_YAML,
          "--wait-s", "10", "--devices-s", "1"],
-        cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
+        cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env,
+        preexec_fn=sigint_as_in_a_terminal)
     try:
         assert proc.stderr is not None
         seen = []
