@@ -154,8 +154,8 @@ class VehicleParams:
         if bad:
             log.warning("parameters not restored", names=", ".join(bad))
         else:
-            log.info("parameters restored",
-                     values=", ".join(f"{n}={o.value:g}" for n, o in todo.items()))  # fmt: skip
+            log.info("parameters restored", values=with_param_units(
+                ", ".join(f"{n}={o.value:g}" for n, o in todo.items())))  # fmt: skip
         self._event("params_restored", **self.restored)
 
     def summary(self) -> dict[str, Any]:
@@ -234,7 +234,8 @@ class VehicleParams:
         self._take_limits(values, any(n in seen for n in limit_reads))
         if not problems and self.profile:
             log.info("parameter profile set and verified",
-                     values=", ".join(f"{n}={v:g}" for n, v in self.profile.items()),
+                     values=with_param_units(
+                         ", ".join(f"{n}={v:g}" for n, v in self.profile.items())),
                      written=sum(r.tries > 0 for r in results))  # fmt: skip
             self._event("vehicle_params", ok=True, **self.profile)
         return not problems

@@ -29,17 +29,26 @@ def _flying_commands(vehicle):
 async def test_profile_set_verified_before_arming_and_restored(fly, make_config):
     cfg = make_config()  # configs/sim.yaml: its profile, params_restore true
     assert cfg.vehicle.params == PROFILE and cfg.vehicle.params_restore
-    flight = await fly(cfg)
-    vehicle, daemon = flight.vehicle, flight.daemon
-    await flight.until(lambda: daemon.phase == Phase.STEER, 30, "steering")
-    # the vehicle holds the profile while flyer flies
-    assert {n: vehicle.params[n] for n in PROFILE} == PROFILE
+    with structlog.testing.capture_logs() as logs:
+        flight = await fly(cfg)
+        vehicle, daemon = flight.vehicle, flight.daemon
+        await flight.until(lambda: daemon.phase == Phase.STEER, 30, "steering")
+        # the vehicle holds the profile while flyer flies
+        assert {n: vehicle.params[n] for n in PROFILE} == PROFILE
+        summary = await flight.finish()
+    # the raw values in the log, each in its parameter's own unit, said
+    said = {e["event"]: e.get("values") for e in logs}
+    assert said["parameter profile set and verified"] == (
+        "WPNAV_SPEED=1300 cm/s, WPNAV_ACCEL=1000 cm/s/s, ANGLE_MAX=4500 cdeg, "
+        "GUID_OPTIONS=4, PSC_JERK_XY=20 m/s/s/s")
+    assert said["parameters restored"] == (
+        "WPNAV_SPEED=1000 cm/s, WPNAV_ACCEL=250 cm/s/s, ANGLE_MAX=3000 cdeg, "
+        "GUID_OPTIONS=0, PSC_JERK_XY=5 m/s/s/s")
     # nothing but telemetry requests before the profile was verified
     ready_s = daemon.params.ready_s
     assert math.isfinite(ready_s)
     first = _flying_commands(vehicle)[0]
     assert first.t_rx_s > ready_s
-    summary = await flight.finish()
     # put back on exit, within the shutdown
     assert {n: vehicle.params[n] for n in PROFILE} == {n: STOCK[n] for n in PROFILE}
     vp = summary["vehicle_params"]
