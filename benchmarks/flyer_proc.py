@@ -124,6 +124,7 @@ class CpuSplit:
     def __init__(self) -> None:
         self.on = False
         self.busy = False
+        self.in_tick = False  # the outermost is the tick (a part of it is its own, inner)
         self.cpu_s: dict[str, float] = {}
         self.calls: dict[str, int] = {}
 
@@ -142,7 +143,10 @@ class CpuSplit:
         split = self
 
         def timed(*args: Any, **kw: Any) -> Any:
-            if split.busy and inner:
+            # inside the tick, an inner part is charged under its own name too; inside
+            # another stage (a platform frame written in a datagram's callback: the step
+            # on arrival) it is that stage's, counted once
+            if split.busy and inner and split.in_tick:
                 c0 = time.thread_time()
                 try:
                     return real(*args, **kw)
@@ -179,7 +183,7 @@ class _Lateness(RollingStats):
         p.tick_start_s = time.monotonic()  # the next tick's work starts now
         p.read_s = math.nan
         if SPLIT.on and p.tick_split:
-            SPLIT.busy = True
+            SPLIT.busy = SPLIT.in_tick = True
             p.tick_cpu0_s = time.thread_time()
         return super().add(value)
 
@@ -287,7 +291,7 @@ def _instrument(d: BenchDaemon) -> Probe:
                 p.tick_total_s.append(time.monotonic() - p.tick_start_s)
             if SPLIT.busy and math.isfinite(p.tick_cpu0_s):
                 SPLIT.add("tick", time.thread_time() - p.tick_cpu0_s)
-                SPLIT.busy = False
+                SPLIT.busy = SPLIT.in_tick = False
                 p.tick_cpu0_s = math.nan
             await real_wait(timer, deadline_s)
 
