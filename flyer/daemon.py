@@ -314,8 +314,11 @@ class Daemon:
                 restore = None
                 if self.params is not None:  # not restored yet (a task failed): in parallel
                     restore = asyncio.create_task(self.params.restore(PARAMS_RESTORE_S))
-                if self.phase in (Phase.STEER, Phase.CLIMB, Phase.HOLD):
-                    # Not a graceful stop (a task failed): send the zeros from here.
+                # Not a graceful stop (a task failed, while flying or during the stop's
+                # own steps, before their zeros were all out): the zeros from here.
+                cut_short = (self.phase == Phase.STOPPING
+                             and self._stop_zeros < STOP_SETPOINTS)  # fmt: skip
+                if self.phase in (Phase.STEER, Phase.CLIMB, Phase.HOLD) or cut_short:
                     zero = VelocityCommand(0.0, 0.0, 0.0, 0.0, time.monotonic())
                     for _ in range(STOP_SETPOINTS):
                         session.send_velocity(zero)

@@ -10,7 +10,7 @@ from pathlib import Path
 import yaml
 
 from flyer.control.pacer import hands_changed
-from flyer.daemon import Daemon, Phase
+from flyer.daemon import STOP_SETPOINTS, Daemon, Phase
 
 ROOT = Path(__file__).resolve().parents[2]
 SIM_DEVICES = yaml.safe_load((ROOT / "configs" / "sim-devices.yaml").read_text())
@@ -177,4 +177,46 @@ async def test_an_output_that_fails_in_its_arrivals_callback_ends_the_flight(fly
         assert "platform mapping bug" in str(group.exceptions[0])
     last = list(flight.vehicle.setpoints)[-3:]  # what the vehicle got last: zeros
     assert len(last) == 3
+    assert all(abs(r.vx_mps) + abs(r.vy_mps) + abs(r.vz_mps) < 1e-9 for r in last), last
+
+
+async def test_a_failure_during_the_stop_still_ends_with_zero_setpoints(fly, make_config):
+    # The stop has begun (its first zero setpoint sent from the stop's own step) when a
+    # frame written in a packet's callback fails: the stop's steps are cut short, and
+    # the shutdown must still send the zeros (it sent none while the phase was STOPPING:
+    # the vehicle's last setpoints were the steering one and one zero).
+    cfg = make_config(**SIM_DEVICES)
+    flight = await fly(cfg)
+    d = flight.daemon
+    await flight.until(lambda: d.phase == Phase.STEER, 20, "steering")
+    real, on_state = d._feedback_step, d.session.on_state
+    in_callback = False
+    zeros_at_failure: list[int] = []
+
+    def state(kind, t_s):
+        nonlocal in_callback
+        in_callback = True
+        try:
+            on_state(kind, t_s)
+        finally:
+            in_callback = False
+
+    def broken(now_s: float) -> None:
+        if in_callback and d.phase == Phase.STOPPING:
+            zeros_at_failure.append(d._stop_zeros)
+            raise RuntimeError("platform mapping bug in the stop")
+        real(now_s)
+
+    d.session.on_state, d._feedback_step = state, broken
+    steering = len(flight.vehicle.setpoints)
+    try:
+        await flight.finish()
+    except* RuntimeError as group:
+        assert "platform mapping bug in the stop" in str(group.exceptions[0])
+    else:
+        raise AssertionError("the failure did not end the flight")
+    assert zeros_at_failure and zeros_at_failure[0] < STOP_SETPOINTS  # cut short, as meant
+    got = list(flight.vehicle.setpoints)
+    assert len(got) > steering
+    last = got[-STOP_SETPOINTS:]  # what the vehicle got last: zeros
     assert all(abs(r.vx_mps) + abs(r.vy_mps) + abs(r.vz_mps) < 1e-9 for r in last), last
