@@ -315,8 +315,10 @@ class Daemon:
                 if self.params is not None:  # not restored yet (a task failed): in parallel
                     restore = asyncio.create_task(self.params.restore(PARAMS_RESTORE_S))
                 # Not a graceful stop (a task failed, while flying or during the stop's
-                # own steps, before their zeros were all out): the zeros from here.
-                cut_short = (self.phase == Phase.STOPPING
+                # own steps, before their zeros were all out): the zeros from here. A
+                # graceful stop that sent none (the pilot has the vehicle: no holds out
+                # of GUIDED) sends none here either.
+                cut_short = (error is not None and self.phase == Phase.STOPPING
                              and self._stop_zeros < STOP_SETPOINTS)  # fmt: skip
                 if self.phase in (Phase.STEER, Phase.CLIMB, Phase.HOLD) or cut_short:
                     zero = VelocityCommand(0.0, 0.0, 0.0, 0.0, time.monotonic())
