@@ -23,8 +23,8 @@ run-angular: $(STAMP)
 	$(BIN)/flyer run --config configs/sim-angular.yaml $(ARGS)
 
 ## The test suite (what CI runs), then ruff. Three workers: the tests mostly wait on
-## simulated flights; about 18 minutes on two cores (CI's whole run 1104 s at the last
-## stop), nearer 20 on a busy machine (test-loaded: 1181 s, 2026-12-22).
+## simulated flights; 16-18 minutes on two cores (CI's whole run 1104 s at an earlier
+## stop), nearer 20 on a busy machine (test-loaded: 972 s and 1181 s, 2026-12-22).
 test: $(STAMP)
 	$(BIN)/python -m pytest -n 3
 	$(BIN)/ruff check flyer tests benchmarks
