@@ -146,14 +146,9 @@ async def test_the_floor_judges_each_position_packet_as_it_arrives(fly, make_con
     assert summary["min_altitude_m"] > cfg.safety.floor_m - cfg.safety.floor_margin_m - 1.0
 
 
-async def test_an_output_that_fails_in_its_arrivals_callback_ends_the_flight(fly, make_config):
-    # The frame is written inside the packet's dispatch; the link's handler would log and
-    # swallow what it raises. It must end the flight as a failure of the control loop
-    # does: the TaskGroup fails, the stop sends its zero setpoints, the error comes out.
-    cfg = make_config(**SIM_DEVICES)
-    flight = await fly(cfg)
-    d = flight.daemon
-    await flight.until(lambda: d.phase == Phase.STEER, 20, "steering")
+def _frames_fail_in_packet_callbacks(d, when, message: str) -> None:
+    """The platform frame raises `message` when written inside a packet's dispatch (the
+    control loop's own frames still work) and `when()` holds."""
     real, on_state = d._feedback_step, d.session.on_state
     in_callback = False
 
@@ -166,18 +161,33 @@ async def test_an_output_that_fails_in_its_arrivals_callback_ends_the_flight(fly
             in_callback = False
 
     def broken(now_s: float) -> None:
-        if in_callback:  # only there: the control loop's own frames still work
-            raise RuntimeError("platform mapping bug")
+        if in_callback and when():
+            raise RuntimeError(message)
         real(now_s)
 
     d.session.on_state, d._feedback_step = state, broken
+
+
+def _zero(r) -> bool:
+    return abs(r.vx_mps) + abs(r.vy_mps) + abs(r.vz_mps) < 1e-9
+
+
+async def test_an_output_that_fails_in_its_arrivals_callback_ends_the_flight(fly, make_config):
+    # The frame is written inside the packet's dispatch; the link's handler would log and
+    # swallow what it raises. It must end the flight as a failure of the control loop
+    # does: the TaskGroup fails, the stop sends its zero setpoints, the error comes out.
+    cfg = make_config(**SIM_DEVICES)
+    flight = await fly(cfg)
+    d = flight.daemon
+    await flight.until(lambda: d.phase == Phase.STEER, 20, "steering")
+    _frames_fail_in_packet_callbacks(d, lambda: True, "platform mapping bug")
     try:
         await flight.until(lambda: False, 10, "the failure")
     except* RuntimeError as group:
         assert "platform mapping bug" in str(group.exceptions[0])
     last = list(flight.vehicle.setpoints)[-3:]  # what the vehicle got last: zeros
     assert len(last) == 3
-    assert all(abs(r.vx_mps) + abs(r.vy_mps) + abs(r.vz_mps) < 1e-9 for r in last), last
+    assert all(_zero(r) for r in last), last
 
 
 async def test_a_failure_during_the_stop_still_ends_with_zero_setpoints(fly, make_config):
@@ -189,25 +199,15 @@ async def test_a_failure_during_the_stop_still_ends_with_zero_setpoints(fly, mak
     flight = await fly(cfg)
     d = flight.daemon
     await flight.until(lambda: d.phase == Phase.STEER, 20, "steering")
-    real, on_state = d._feedback_step, d.session.on_state
-    in_callback = False
     zeros_at_failure: list[int] = []
 
-    def state(kind, t_s):
-        nonlocal in_callback
-        in_callback = True
-        try:
-            on_state(kind, t_s)
-        finally:
-            in_callback = False
+    def in_the_stop() -> bool:
+        if d.phase != Phase.STOPPING:
+            return False
+        zeros_at_failure.append(d._stop_zeros)
+        return True
 
-    def broken(now_s: float) -> None:
-        if in_callback and d.phase == Phase.STOPPING:
-            zeros_at_failure.append(d._stop_zeros)
-            raise RuntimeError("platform mapping bug in the stop")
-        real(now_s)
-
-    d.session.on_state, d._feedback_step = state, broken
+    _frames_fail_in_packet_callbacks(d, in_the_stop, "platform mapping bug in the stop")
     steering = len(flight.vehicle.setpoints)
     try:
         await flight.finish()
@@ -219,4 +219,4 @@ async def test_a_failure_during_the_stop_still_ends_with_zero_setpoints(fly, mak
     got = list(flight.vehicle.setpoints)
     assert len(got) > steering
     last = got[-STOP_SETPOINTS:]  # what the vehicle got last: zeros
-    assert all(abs(r.vx_mps) + abs(r.vy_mps) + abs(r.vz_mps) < 1e-9 for r in last), last
+    assert all(_zero(r) for r in last), last
