@@ -103,3 +103,16 @@ def test_check_config_help_says_its_exit_statuses_and_they_are_the_ones_it_gives
     assert main(["check-config", str(ROOT / "configs/sim.yaml")]) == 0
     assert main(["check-config", str(ROOT / "tests/config/bad/link_udp.yaml")]) == 2
     assert main(["check-config", str(ROOT / "no-such-config.yaml")]) == 2
+
+
+@pytest.mark.parametrize("command", [["run", "--config", str(ROOT / "configs/sim.yaml")],
+                                     ["echo", "--listen", "127.0.0.1:0"], ["sim-vehicle"]])
+@pytest.mark.parametrize("seconds", ["0", "-3", "nan"])
+def test_a_duration_that_bounds_nothing_is_refused_in_one_line(capsys, command, seconds):
+    """`--duration 0` ran `flyer sim-vehicle` until Ctrl-C and `--duration -3` stopped it
+    at once; `flyer run` and `flyer echo` refused both. All three refuse them alike now,
+    before anything opens."""
+    code = main([*command, "--duration", seconds])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == 2
+    assert len(err) == 1 and "--duration: must be a positive number of seconds" in err[0]

@@ -47,6 +47,15 @@ def output_file_problem(option: str, path: Path) -> str | None:
     return None
 
 
+def duration_problem(option: str, value: float | None) -> str | None:
+    """Why `option SECONDS` cannot bound a run, or None (None: no bound given). Zero,
+    negative and NaN are refused: 0 once meant "forever" to one command and "at once" to
+    another."""
+    if value is None or value > 0:
+        return None
+    return f"{option}: must be a positive number of seconds, got {value:g}"
+
+
 def install_signals(stop: asyncio.Event) -> None:
     loop = asyncio.get_running_loop()
     for sig in (signal.SIGINT, signal.SIGTERM):

@@ -117,7 +117,11 @@ class _Echo(asyncio.DatagramProtocol):
 
 
 def cmd_echo(args: argparse.Namespace) -> int:
-    from flyer.commands.common import install_signals, run_reporting_link_errors
+    from flyer.commands.common import (
+        duration_problem,
+        install_signals,
+        run_reporting_link_errors,
+    )
     from flyer.link.mavlink import LinkError
 
     try:
@@ -125,9 +129,8 @@ def cmd_echo(args: argparse.Namespace) -> int:
     except ValueError as exc:
         print(f"--listen: {exc}", file=sys.stderr)
         return EXIT_USAGE
-    if args.duration is not None and not args.duration > 0:
-        print(f"--duration: must be a positive number of seconds, got {args.duration}",
-              file=sys.stderr)
+    if problem := duration_problem("--duration", args.duration):
+        print(problem, file=sys.stderr)
         return EXIT_USAGE
 
     async def main() -> _Echo:

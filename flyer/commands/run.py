@@ -16,6 +16,7 @@ from flyer.commands.common import (
     EXIT_ERROR,
     EXIT_OK,
     EXIT_USAGE,
+    duration_problem,
     install_signals,
     load_or_report,
     output_file_problem,
@@ -48,9 +49,8 @@ def cmd_run(args: argparse.Namespace) -> int:
     cfg = load_or_report(args.config)
     if cfg is None:
         return EXIT_USAGE
-    if args.duration is not None and not args.duration > 0:
-        print(f"--duration: must be a positive number of seconds, got {args.duration}",
-              file=sys.stderr)
+    if problem := duration_problem("--duration", args.duration):
+        print(problem, file=sys.stderr)
         return EXIT_USAGE
     if args.summary is not None and (problem := output_file_problem("--summary", args.summary)):
         print(f"flyer: {problem}", file=sys.stderr)  # before take-off, not after the flight

@@ -11,6 +11,7 @@ from typing import Any
 from flyer.commands.common import (
     EXIT_OK,
     EXIT_USAGE,
+    duration_problem,
     install_signals,
     load_or_report,
     run_reporting_link_errors,
@@ -58,6 +59,9 @@ def cmd_sim_vehicle(args: argparse.Namespace) -> int:
     from flyer.link.url import parse_link_url
     from flyer.sim.autopilots import parse_sim_param, serve_sim_vehicle
 
+    if problem := duration_problem("--duration", args.duration):
+        print(f"flyer sim-vehicle: {problem}", file=sys.stderr)
+        return EXIT_USAGE
     cfg = load_or_report(args.config) if args.config else Config()
     if cfg is None:
         return EXIT_USAGE
@@ -90,7 +94,7 @@ def cmd_sim_vehicle(args: argparse.Namespace) -> int:
     async def main() -> None:
         stop = asyncio.Event()
         install_signals(stop)
-        if args.duration:
+        if args.duration is not None:
             asyncio.get_running_loop().call_later(args.duration, stop.set)
         if args.sik_radio is None:
             await serve_sim_vehicle(cfg.sim, url, stop=stop, params=params)
