@@ -72,7 +72,8 @@ def cmd_course_live(args: argparse.Namespace, cfg: Any, course: Any) -> int:
     except ValueError as exc:
         return fail(prog, f"--view: {exc}")
     if not 0 < args.input_wait <= 3600:
-        return fail(prog, f"--input-wait: must be 0 to 3600 s, got {args.input_wait}")
+        return fail(prog, f"--input-wait: must be more than 0 s, at most 3600, got "
+                    f"{args.input_wait:g}")
     if args.max_time is not None and not args.max_time > 0:
         return fail(prog, f"--max-time: must be a positive number of seconds, got "
                     f"{args.max_time}")

@@ -15,6 +15,7 @@ phases, failsafes, latency statistics, statustexts.
 
 from __future__ import annotations
 
+import json
 import math
 import statistics
 from collections import Counter
@@ -102,12 +103,13 @@ class FlightDigest:
     first_setpoint_t: float = math.nan
     last_setpoint_t: float = math.nan
     distance_m: float = 0.0
+    positions: int = 0  # LOCAL_POSITION_NED samples of the vehicle (0: no track, no distance)
     alt_min_m: float = math.inf
     alt_max_m: float = -math.inf
     alt_max_any_m: float = -math.inf
     speed_sum: float = 0.0
     speed_n: int = 0
-    speed_max: float = 0.0
+    speed_max: float = -math.inf  # none heard: unknown, not 0
     modes: list[str] = field(default_factory=list)
     armed_t: float = math.nan
     commands: dict[str, dict[str, Any]] = field(default_factory=dict)
@@ -196,6 +198,7 @@ class FlightDigest:
         if kind == "LOCAL_POSITION_NED":
             pos = (msg.x, msg.y, msg.z)
             if all(math.isfinite(v) for v in pos):
+                self.positions += 1
                 if self._last_pos is not None:
                     step = math.dist(pos, self._last_pos)
                     if step < MAX_STEP_M:
@@ -271,7 +274,7 @@ class FlightDigest:
             "start_unix_s": _round(self.first_t, 6),
             "duration_s": _round(duration),
             "controller_mode": self.controller_mode,
-            "distance_m": _round(self.distance_m, 1),
+            "distance_m": _round(self.distance_m, 1) if self.positions else None,
             "altitude_min_m": _round(self.alt_min_m, 2),
             "altitude_max_m": _round(self.alt_max_m, 2),
             "altitude_max_any_m": _round(self.alt_max_any_m, 2),
@@ -312,6 +315,21 @@ class FlightDigest:
             },
             "events": dict(self.event_kinds),
         }
+
+
+def _read_summary(path: Path) -> tuple[dict[str, Any] | None, str]:
+    """(summary.json's object, or None; "ok", "missing" or "unreadable (why)")."""
+    try:
+        if not path.is_file():
+            return None, "missing"
+        if path.stat().st_size > MAX_CONFIG_BYTES:
+            return None, "unreadable (too large for a summary)"
+        data = json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, ValueError, UnicodeDecodeError) as exc:
+        return None, f"unreadable ({type(exc).__name__})"
+    if not isinstance(data, dict):
+        return None, "unreadable (not a JSON object)"
+    return data, "ok"
 
 
 def _load_config(path: Path) -> dict[str, Any]:
@@ -366,9 +384,16 @@ def summarise_flight(folder: str | Path) -> dict[str, Any]:
                     tl_counters.bad_packets += 1
             digest.add_record(rec, msg)
     out = {"folder": str(folder), **digest.result()}
+    summary, out["summary_file"] = _read_summary(folder / SUMMARY_FILE)
     # a summary written, and no stop event that says a failure ended the flight (the
     # daemon writes the summary on its way out either way)
-    out["clean_exit"] = (folder / SUMMARY_FILE).is_file() and digest.clean_stop is not False
+    out["clean_exit"] = summary is not None and digest.clean_stop is not False
+    # the whole flight's figures, as the daemon's closing line gave them (the events'
+    # last report is only the last status line's window)
+    out["latency"]["flight"] = (
+        {k: summary.get(k) for k in ("hand_to_vehicle_ms", "vehicle_to_platform_ms")}
+        if summary is not None else None
+    )
     out["stop_error"] = digest.stop_error
     out["files"] = {
         "tlog_bytes": tlog.stat().st_size if tlog.is_file() else None,
@@ -395,8 +420,10 @@ def iter_summary_rows(s: dict[str, Any]) -> Iterable[tuple[str, str]]:
         yield "clean exit", "yes"
     elif s.get("stop_error"):
         yield "clean exit", f"no (ended by an error: {s['stop_error']})"
-    else:
+    elif s.get("summary_file", "missing") == "missing":
         yield "clean exit", "no (no summary.json: killed or crashed)"
+    else:
+        yield "clean exit", f"no (summary.json {s['summary_file']})"
     yield "duration", num(s["duration_s"], " s")
     yield "controller mode", s["controller_mode"] or "-"
     yield "distance", num(s["distance_m"], " m")
@@ -404,7 +431,9 @@ def iter_summary_rows(s: dict[str, Any]) -> Iterable[tuple[str, str]]:
         f"altitude ({s['altitude_basis']})",
         (f"{num(s['altitude_min_m'])} .. {num(s['altitude_max_m'], ' m')}"),
     )
-    yield "speed mean / max", f"{num(s['mean_speed_mps'])} / {num(s['max_speed_mps'], ' m/s')}"
+    # the mean over the same span as the altitude, the max over the whole flight
+    yield (f"speed mean ({s['altitude_basis']}) / max",
+           f"{num(s['mean_speed_mps'])} / {num(s['max_speed_mps'], ' m/s')}")
     yield "phases", ", ".join(f"{k} {v:g} s" for k, v in s["phases_s"].items()) or "-"
     yield "vehicle modes", " -> ".join(s["vehicle_modes"]) or "-"
     yield "setpoints sent", f"{s['setpoints_sent']} ({num(s['setpoint_rate_hz'], ' Hz')})"
@@ -420,9 +449,13 @@ def iter_summary_rows(s: dict[str, Any]) -> Iterable[tuple[str, str]]:
             else "-"
         ),
     )
+    if s["latency"].get("flight"):
+        yield "latency (flyer, flight)", ", ".join(
+            f"{k} {num(v)}" for k, v in s["latency"]["flight"].items())
     if s["latency"]["last_reported"]:
         last = s["latency"]["last_reported"]
-        yield "latency (flyer)", ", ".join(f"{k} {v}" for k, v in last.items() if k != "t")
+        yield "latency (last status)", ", ".join(f"{k} {v}" for k, v in last.items()
+                                                  if k != "t")
     for link, v in s["link_loss"].items():
         yield (
             f"loss from {link}",

@@ -275,3 +275,25 @@ def test_report_leaves_incomplete_sessions_out_unless_asked(tmp_path, capsys):
     row = next(line for line in out.splitlines() if line.startswith("attitude"))
     assert code == 0 and row.split()[2:5] == ["2", "2", "42.5"]
     assert "left out" not in err
+
+
+@pytest.mark.parametrize("seconds", ["0", "-1", "3601"])
+def test_an_input_wait_out_of_range_says_the_range_it_wants(tmp_path, capsys, seconds):
+    """`--input-wait 0` said "must be 0 to 3600 s, got 0.0": a refusal of the value it
+    named as allowed. Now it says more than 0, at most 3600, in one line, before anything
+    opens."""
+    course = tmp_path / "c.yaml"
+    course.write_text(yaml.safe_dump(COURSE))
+    cfg = tmp_path / "rig.yaml"
+    cfg.write_text(yaml.safe_dump({
+        "records": {"root": str(tmp_path / "flights")}, "logging": {"level": "error"},
+        "inputs": {"paddles": {"source": "serial",
+                               "serial": {"device": str(tmp_path / "no-paddles")}}}}))
+    code = main(["course", "--pilot", "live", "--config", str(cfg), "--course", str(course),
+                 "--input-wait", seconds])
+    _, err = capsys.readouterr()
+    assert code == 2
+    assert err.count("\n") == 1
+    assert "--input-wait: must be more than 0 s, at most 3600" in err
+    assert "must be 0 to" not in err
+    assert not (tmp_path / "flights").exists()

@@ -2,6 +2,7 @@
 
 import json
 import os
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -173,6 +174,58 @@ def test_flyer_replay_prints_a_table_and_json(tmp_path, capsys):
     for key in ("duration_s", "distance_m", "altitude_min_m", "altitude_max_m", "latency",
                 "failsafes", "commands", "controller_mode", "clean_exit"):  # fmt: skip
         assert key in data
+
+
+def _rows(capsys, folder: Path) -> dict[str, str]:
+    """`flyer replay FOLDER`'s table as {label: value} (two spaces or more between)."""
+    assert main(["replay", str(folder)]) == 0
+    rows = [re.split(r"\s{2,}", line.strip(), maxsplit=1)
+            for line in capsys.readouterr().out.splitlines()]
+    return {r[0]: r[1] if len(r) > 1 else "" for r in rows}
+
+
+def test_a_flight_that_heard_nothing_shows_no_distance_and_no_speed(tmp_path, capsys):
+    """A flight whose vehicle never spoke (link none-heard all through) showed `distance
+    0 m` and `speed mean / max - / 0 m/s`: figures never measured. Now unknown, both."""
+    folder = tmp_path / "deaf"
+    folder.mkdir()
+    gcs = mav.MAVLink(None, srcSystem=251, srcComponent=190)
+    (folder / "flight.tlog").write_bytes(b"".join(
+        encode_record(T0 + i, gcs.heartbeat_encode(mav.MAV_TYPE_GCS, 8, 0, 0, 4).pack(gcs),
+                      LINK_SENT) for i in range(10)))  # fmt: skip
+    (folder / "events.jsonl").write_bytes(encode_event(T0, "phase", {"phase": "waiting"})
+                                          + encode_event(T0 + 9.5, "stop", {"clean": True}))
+    (folder / "summary.json").write_text("{}\n")
+    s = summarise_flight(folder)
+    assert s["distance_m"] is None and s["max_speed_mps"] is None
+    assert s["mean_speed_mps"] is None
+    rows = _rows(capsys, folder)
+    assert rows["distance"] == "-" and rows["speed mean (airborne) / max"] == "- / -"
+
+
+def test_a_corrupt_summary_is_not_a_clean_exit(tmp_path, capsys):
+    """A folder whose summary.json is not JSON and whose events hold no stop event said
+    `clean exit yes`; docs/records.md asks both a summary and no failure for it."""
+    folder = _flight(tmp_path / "f", torn=True)
+    (folder / "summary.json").write_text('{"duration_s": 4')
+    s = summarise_flight(folder)
+    assert s["clean_exit"] is False and s["summary_file"].startswith("unreadable")
+    assert _rows(capsys, folder)["clean exit"] == "no (summary.json unreadable (JSONDecodeError))"
+
+
+def test_the_latency_row_is_the_flights_own_and_the_last_status_is_named_so(tmp_path, capsys):
+    """`latency (flyer)` showed the last status line's window (`unknown` once the steering
+    had stopped) while the flight's summary.json said 0.6 / 0.8 ms. Both rows now, each
+    named for what it is."""
+    folder = _flight(tmp_path / "f")
+    (folder / "summary.json").write_text(json.dumps(
+        {"hand_to_vehicle_ms": 0.6, "vehicle_to_platform_ms": 0.8}))
+    s = summarise_flight(folder)
+    assert s["latency"]["flight"] == {"hand_to_vehicle_ms": 0.6, "vehicle_to_platform_ms": 0.8}
+    rows = _rows(capsys, folder)
+    assert rows["latency (flyer, flight)"] == "hand_to_vehicle_ms 0.6, vehicle_to_platform_ms 0.8"
+    assert rows["latency (last status)"].startswith("rtt_ms_median 51.0")
+    assert "latency (flyer)" not in rows
 
 
 @pytest.mark.parametrize("what", ["missing", "file", "empty_dir"])
