@@ -55,7 +55,8 @@ class FlightStats:
             return round(x, 3) if math.isfinite(x) else None
 
         return {
-            "distance_flown_m": round(self.distance_flown_m, 3),
+            # no position ever heard: unknown, not 0 m
+            "distance_flown_m": round(self.distance_flown_m, 3) if self._last else None,
             "min_altitude_m": finite(self.min_altitude_m),
             "max_altitude_m": finite(self.max_altitude_m),
             "speed_mps": self.speed_summary(),
