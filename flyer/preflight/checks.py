@@ -575,6 +575,10 @@ def check_envelope(cfg: Config, obs: Observation) -> Check:
     if len(missing) >= len(limit_names(cfg.vehicle.autopilot)):
         return Check("envelope", WARN, base + "; the vehicle's limits are unknown (no "
                      "parameter answered): flyer flies within the config's own", notes, details)
+    if missing:  # a bank computed partly from the config's limits is not the vehicle's
+        return Check("envelope", WARN, base + turn + f"; {len(missing)} of the vehicle's "
+                     f"limits unknown ({', '.join(missing)}: not answered, nor in "
+                     "vehicle.params): the config's own stand in for them", notes, details)
     if bank < BANK_WARN_SHARE * c.max_bank_deg or auth.speed_mps < c.speed_mps - 1e-6:
         return Check("envelope", WARN, base + turn + ": wider turns than the config's",
                      notes, details)

@@ -206,3 +206,17 @@ def test_another_system_with_flyers_id_on_the_link_is_a_warn():
     assert any("another system on the link uses flyer's system id 251" in n and "7 packets"
                in n for n in link.notes), link.notes  # fmt: skip
     assert not [n for n in _by_name(_obs())["link"].notes if "flyer's system id" in n]
+
+
+def test_an_envelope_with_limits_not_read_is_a_warn_naming_them():
+    """With no answer for the climb and descent limits (no link, or a vehicle that did
+    not answer them), the envelope said PASS "the vehicle's limits leave a bank of 38.8
+    deg": a bank computed partly from the config's own limits. A WARN now, naming each
+    limit not read (tests/preflight/test_preflight.py: the simulator answers all: PASS)."""
+    assert "unknown" not in _by_name(_obs())["envelope"].reason  # every limit answered
+    unread = ("WPNAV_SPEED_UP", "WPNAV_SPEED_DN")  # not in sim.yaml's vehicle.params
+    params = {n: v for n, v in _params().items() if n not in unread}
+    env = _by_name(_obs(params=params))["envelope"]
+    assert env.status == WARN, env.reason
+    assert all(n in env.reason for n in unread)
+    assert "2 of the vehicle's limits unknown" in env.reason and "bank of" in env.reason
