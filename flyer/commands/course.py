@@ -156,6 +156,7 @@ def _sd(values: list[float]) -> float | None:
 
 
 def cmd_course(args: argparse.Namespace) -> int:
+    from flyer.course.fence import fence_fit
     from flyer.course.run import MODES, fly_course
     from flyer.course.scoring import Outcome
 
@@ -173,6 +174,11 @@ def cmd_course(args: argparse.Namespace) -> int:
         return EXIT_USAGE
     if args.pilot == "live":
         return cmd_course_live(args, cfg, course)
+    fit = fence_fit(course, cfg.safety)
+    if not fit.fits:  # the model's chain has no fence (docs/evaluation.md): it flies them
+        print(f"{prog}: warning: {args.course}: {fit.line(len(course.waypoints))}; the pilot "
+              "model flies them (its chain has no fence), a live session would refuse it",
+              file=sys.stderr)
     modes = (args.mode,) if args.mode else MODES
     seeds = [args.seed + i for i in range(args.pilots)]
     print(f"{prog}: {args.course}: {len(course.waypoints)} waypoints, "

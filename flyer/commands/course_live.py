@@ -47,6 +47,22 @@ def add_report_parser(actions: Any) -> None:
     rep.set_defaults(handler=cmd_report)
 
 
+def _outside_fence(cfg: Any, course: Any, protocol: Any) -> str | None:
+    """Why a course of this session lies where the daemon's fence keeps the vehicle from,
+    or None: the evaluation's (--course), and with --protocol its passive and training."""
+    from flyer.course.fence import fence_fit
+
+    checked = [("--course", course, False)]
+    if protocol is not None:
+        passive, training, _ = protocol.courses(cfg.controller.speed_mps)
+        checked += [("the protocol's passive course", passive, True),
+                    ("the protocol's training course", training, True)]
+    for what, flown, generated in checked:
+        if flown is not None and not (fit := fence_fit(flown, cfg.safety)).fits:
+            return f"{what}: {fit.line(len(flown.waypoints), generated)}"
+    return None
+
+
 def cmd_course_live(args: argparse.Namespace, cfg: Any, course: Any) -> int:
     """A person flies the course with the rig's devices and the pilot view."""
     import asyncio
@@ -85,6 +101,8 @@ def cmd_course_live(args: argparse.Namespace, cfg: Any, course: Any) -> int:
     if args.mode:
         cfg = cfg.model_copy(update={"controller": cfg.controller.model_copy(
             update={"mode": args.mode})})
+    if problem := _outside_fence(cfg, course, protocol):  # the fence, not the person, scored
+        return fail(prog, problem + ": not started (nothing armed, no session written)")
     problem = view_port_problem(*view_at)  # before the session starts the vehicle
     if problem is not None:
         return fail(prog, problem)
