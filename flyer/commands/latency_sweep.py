@@ -300,7 +300,7 @@ async def run_sweep(
                 row["radio"] = radio_row
                 row["delivery_late_ms"] = link.lateness.summary(1e3, 2)
             rows.append(row)
-            say(f"{who}[{i + 1}/{n}] {rate:g} Hz: " + _one_line(row))
+            say(f"{who}[{i + 1}/{n}] {rate:g} Hz: " + _one_line(row, nothing_back_hint(spec)))
             current["step"] = None
     finally:
         await link.close()
@@ -418,17 +418,41 @@ def pct_text(value: float | None) -> str:
     return "-" if value is None else f"{value:.1f}"
 
 
-def _one_line(row: dict[str, Any]) -> str:
+def nothing_back_hint(spec: LinkSpec) -> str:
+    """What to check when nothing at all came back over `spec`."""
+    if spec.kind == "udp":
+        return "is `flyer echo` running at the far end?"
+    if spec.kind == "serial":
+        return "is the loopback plug on the far radio, and the radio powered?"
+    return "the emulated radio lost or dropped every frame"
+
+
+def _one_line(row: dict[str, Any], hint: str = "") -> str:
+    if row.get("nothing_back") and row["sent"]:  # which way it failed cannot be told
+        return f"{row['sent']} sent, nothing came back" + (f" ({hint})" if hint else "")
     text = (f"{row['sent']} sent, {row['received']} back, loss {pct_text(row['loss_pct'])} %")
     if "uplink" in row:  # feedback frames come on the far end's own clock, not one a command
         text = (f"{row['sent']} sent, {row['received']} feedback frames back (the far end's "
                 f"own clock, not echoes), loss {pct_text(row['loss_pct'])} %")
         text += (f" (up {pct_text(row['uplink']['loss_pct'])}, "
                  f"down {pct_text(row['downlink']['loss_pct'])})")
+        if not row["received"]:
+            text += " (no feedback in the steady state: which way was lost is unknown)"
     text += (f", rtt median {ms_text(row, 'median')} ms, p95 {ms_text(row, 'p95')} ms, "
              f"max {ms_text(row, 'max')} ms")  # fmt: skip
     radio = row.get("radio")
     if radio and (radio["dropped"] or radio["max_queue_bytes"] > 500):
         text += (f"; radio queue up to {radio['max_queue_bytes']} B, "
                  f"{radio['dropped']} dropped (over capacity)")
-    return text
+    return text + _unreported_text(row)
+
+
+def _unreported_text(row: dict[str, Any]) -> str:
+    """The steady commands after the newest the far end reported: why they count as lost."""
+    tail = (row.get("uplink") or {}).get("unreported")
+    if not tail:
+        return ""
+    what = "command was" if tail == 1 else f"{tail} commands were"
+    return (f"; the last {what} never reported back, counted lost (lost on the way up, "
+            "still queued, or reported by feedback lost after the newest that came, which "
+            "the down figure cannot count)")

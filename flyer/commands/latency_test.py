@@ -37,6 +37,7 @@ from flyer.commands.latency_sweep import (
     LinkSpec,
     SweepPlan,
     ms_text,
+    nothing_back_hint,
     parse_link,
     parse_rates,
     pct_text,
@@ -200,7 +201,9 @@ def _radio_overrides(args: argparse.Namespace) -> dict[str, Any]:
     return values
 
 
-def _devices(args: argparse.Namespace, spec: LinkSpec) -> list[tuple[str, Any, str]]:
+def _devices(
+    args: argparse.Namespace, spec: LinkSpec, reply_bytes: int
+) -> list[tuple[str, Any, str]]:
     """(name, radio parameters, label) for each device to sweep; ValueError: one line."""
     from flyer.latency.devices import PROFILE, device_params, parse_devices
 
@@ -217,12 +220,33 @@ def _devices(args: argparse.Namespace, spec: LinkSpec) -> list[tuple[str, Any, s
     out, unused_all = [], None
     for name in names:
         params, unused = device_params(name, overrides, profile)
+        _check_frames_fit(name, params, args.size, reply_bytes, "buffer_bytes" in overrides)
         unused_all = set(unused) if unused_all is None else unused_all & set(unused)
         out.append((name, params, device_label(name, profile)))
     if unused_all:
         flags = ", ".join("--" + u.replace("_", "-") for u in sorted(unused_all))
         raise ValueError(f"{flags}: no such setting on {', '.join(names)}")
     return out
+
+
+def _check_frames_fit(
+    name: str, params: Any, size_bytes: int, reply_bytes: int, buffer_given: bool
+) -> None:
+    """The emulated radios queue whole frames: one larger than a buffer it must pass
+    through would be dropped every time, a 100 % loss that says nothing about the radio.
+    Commands and their replies each go through both buffers (toward the air at the
+    sending radio, toward the serial port at the other). ValueError: one line."""
+    frame_bytes = max(size_bytes, reply_bytes)
+    what = "feedback frame" if reply_bytes >= size_bytes else "command"
+    buffers = (("buffer toward the air", params.buffer_bytes, buffer_given),
+               ("buffer toward the serial port", params.out_buffer_bytes, False))
+    for buffer, cap_bytes, flag in buffers:
+        if cap_bytes >= frame_bytes:
+            continue
+        who = f"--buffer-bytes {cap_bytes}" if flag else name
+        raise ValueError(f"{who}: the {cap_bytes}-byte {buffer} cannot hold one "
+                         f"{frame_bytes}-byte {what} of this test (the emulation queues whole "
+                         "frames: every one would be dropped)")  # fmt: skip
 
 
 def _config_profile(path: Path | None) -> dict[str, int]:
@@ -276,7 +300,7 @@ def cmd_latency_test(args: argparse.Namespace) -> int:
     if not low <= args.size <= MAX_SIZE:
         return usage(f"--size: must be {low}..{MAX_SIZE} bytes, got {args.size}")
     try:
-        devices = _devices(args, spec)
+        devices = _devices(args, spec, reply)
     except ValueError as exc:
         text = str(exc)
         return usage(text if text.startswith("--") else f"radio: {text}")
@@ -328,7 +352,18 @@ def cmd_latency_test(args: argparse.Namespace) -> int:
     except OSError as exc:
         print(f"flyer latency-test: cannot write: {exc.strerror or exc}", file=sys.stderr)
         return EXIT_ERROR
+    silent = _silent_links(result)
+    if silent:
+        print(f"flyer latency-test: nothing came back over {', '.join(silent)} at any "
+              f"frequency ({nothing_back_hint(spec)})", file=sys.stderr)
+        return EXIT_ERROR
     return EXIT_OK
+
+
+def _silent_links(result: dict[str, Any]) -> list[str]:
+    """The devices that answered nothing at every frequency run: nothing was measured."""
+    return [dev["name"] for dev in result["devices"]
+            if dev["rows"] and all(row.get("nothing_back") for row in dev["rows"])]  # fmt: skip
 
 
 def _unwritable(path: Path) -> str | None:
@@ -355,6 +390,10 @@ def register(sub: Any) -> None:
         description="Send stamped commands at each frequency over a link whose far end "
                     "answers with feedback at the same rate (or echoes); report loss and "
                     "round trip per frequency.",
+        epilog="exit status: 0 measured; 1 nothing came back over a link at any frequency "
+               "(the results are still printed and written, their losses unknown), or a "
+               "result file could not be written; 2 a mistake in the command (one line "
+               "on stderr, before anything is sent)",
     )
     p.add_argument("--link", default="loopback-radio",
                    help="loopback-radio (default: emulated radios, see --radio), "
@@ -378,7 +417,10 @@ def register(sub: Any) -> None:
     p.add_argument("--count", type=int, default=None, metavar="N",
                    help="steady-state commands a frequency (instead of --seconds)")
     p.add_argument("--size", type=int, default=21, metavar="BYTES",
-                   help=f"command size, {MIN_SIZE}..{MAX_SIZE} (default 21, the paper's)")
+                   help=f"command size: {COMMAND_MIN_SIZE}..{MAX_SIZE} with feedback (the "
+                        f"default), {MIN_SIZE}..{MAX_SIZE} with --reply-size 0 (a command "
+                        "asking for feedback carries its rate and reply size); default 21, "
+                        "the paper's")
     p.add_argument("--reply-size", type=int, default=DEFAULT_REPLY_SIZE, metavar="BYTES",
                    action=_ReplySize,
                    help=f"feedback size, sent by the far end at the command rate (default "

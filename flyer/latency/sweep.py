@@ -10,8 +10,13 @@ Two protocols (flyer.latency.probe):
   carrying the newest command it has seen. A command's round trip is its emission to
   the first feedback that carries it; a command overtaken by a newer one before any
   feedback left is not measured (the paper's protocol cannot see it either). Loss
-  counts both ways: commands the far end never saw (from its `commands_seen` against
-  the command numbers it reports) and feedback that never came (gaps in `fb_seq`).
+  counts both ways: of the steady commands sent, those the far end did not report
+  seeing by the end (from its `commands_seen` against the command numbers it reports;
+  one sent after the newest it reported is lost, still queued, or its report did not
+  come back in time: `unreported`), and feedback that never came (gaps in `fb_seq`
+  between the first and the newest that came: how many the far end sent after that,
+  the ground cannot know). With no steady feedback at all neither direction is known:
+  no loss figure, not 100 %.
 - **echo**: the far end sends each command back; its round trip and loss are direct.
 
 Only the steady state counts: commands from `steady_from_seq` on (the warm-up before
@@ -158,23 +163,37 @@ class SweepStep:
     def _directions(self) -> dict[str, Any]:
         up_sent = self.sent
         if self._first is None or self._last is None:
-            nothing = 100.0 if up_sent else None
-            return {"uplink": {"sent": up_sent, "lost": up_sent, "loss_pct": nothing},
-                    "downlink": {"sent": 0, "received": 0, "lost": 0, "loss_pct": None}}
+            # nothing came back: a lost uplink cannot be told from a dead downlink (or no
+            # far end at all), so neither direction is known
+            return {"uplink": {"sent": up_sent, "lost": None, "unreported": None,
+                               "loss_pct": None},
+                    "downlink": {"sent": None, "received": 0, "lost": None, "loss_pct": None}}
         fb0, k0, c0 = self._first
         k1, c1 = self._last
-        # commands up to k the far end missed: (k + 1) - seen(k); radios do not reorder
-        up_n = k1 - k0
-        up_lost = max(0, (k1 + 1 - c1) - (k0 + 1 - c0))
+        # every steady command counts: the far end had seen c1 of those up to k1 (radios
+        # do not reorder), and one sent after k1 was never reported (lost, or still queued)
+        up_seen = c1 - self._seen_before_steady(k0, c0)
+        up_lost = max(0, up_sent - up_seen)
         down_sent = self._fb_highest - fb0 + 1
         down_got = self.received
         down_lost = max(0, down_sent - down_got)
         return {
-            "uplink": {"sent": up_n, "lost": up_lost,
-                       "loss_pct": _round(loss_pct(up_n - up_lost, up_lost))},
+            "uplink": {"sent": up_sent, "lost": up_lost,
+                       "unreported": sum(1 for s in self._sent_ns if s > k1),
+                       "loss_pct": _round(loss_pct(up_sent - up_lost, up_lost))},
             "downlink": {"sent": down_sent, "received": down_got, "lost": down_lost,
                          "loss_pct": _round(loss_pct(down_got, down_lost))},
         }  # fmt: skip
+
+    def _seen_before_steady(self, k0: int, c0: int) -> int:
+        """Warm-up commands the far end had seen, from the first steady feedback (k0, c0):
+        of 0..k0 it had seen c0. Those of steady_from_seq..k0 (none, or the one or two
+        sent since the last warm-up report) are taken as seen: a miss among them cannot
+        be told from the warm-up's, so it is left out rather than guessed."""
+        first = self.steady_from_seq
+        if first == 0:
+            return 0
+        return max(0, c0 - sum(1 for s in self._sent_ns if first <= s <= k0))
 
     def _trend_ms(self) -> dict[str, float] | None:
         """Median round trip of the first and the last third of the steady state, less
@@ -198,16 +217,14 @@ class SweepStep:
         out: dict[str, Any] = {"rate_hz": self.rate_hz}
         if self.feedback:
             ways = self._directions()
-            up, down = ways["uplink"], ways["downlink"]
-            n = up["sent"] + down["sent"]
-            lost = up["lost"] + down["lost"]
             out.update(sent=self.sent, received=self.received,
-                       loss_pct=_round(loss_pct(n - lost, lost)) if n else None,
+                       loss_pct=_both_ways_pct(ways["uplink"], ways["downlink"]),
                        **ways, measured=len(self.rtt))  # fmt: skip
         else:
             pct = loss_pct(self.received, self.sent - self.received)
             out.update(sent=self.sent, received=self.received, loss_pct=_round(pct))
         out.update(
+            nothing_back=not (self._back or self._fb_seen or self.corrupt),  # nor in the warm-up
             rtt_ms=self.rtt.summary(1e3, 2),
             **({"link_rtt_ms": self.link_rtt.summary(1e3, 2),
                 "hold_ms": self.hold.summary(1e3, 2)} if self.feedback else {}),
@@ -221,6 +238,14 @@ class SweepStep:
             ),
         )  # fmt: skip
         return out
+
+
+def _both_ways_pct(up: dict[str, Any], down: dict[str, Any]) -> float | None:
+    """All packets lost over all sent, both ways; None when a direction is unknown."""
+    if up["lost"] is None or down["lost"] is None:
+        return None
+    n, lost = up["sent"] + down["sent"], up["lost"] + down["lost"]
+    return _round(loss_pct(n - lost, lost)) if n else None
 
 
 def _round(value: float | None) -> float | None:

@@ -187,6 +187,9 @@ def test_loopback_radio_overload_shows_in_the_result(tmp_path):
     assert row["radio"]["dropped"] >= row["radio"]["buffer_dropped"]
 
 
+_SHORT = ["--rates", "30", "--seconds", "1", "--warmup", "0"]
+
+
 @pytest.mark.parametrize(
     "args,expect",
     [
@@ -204,6 +207,15 @@ def test_loopback_radio_overload_shows_in_the_result(tmp_path):
         (["--link", "udp:127.0.0.1:9", "--radio", "sik"], "--radio: only with --link"),
         (["--loss-pct", "150"], "radio: loss must be 0..100 %"),
         (["--air-rate-kbps", "1", "--max-window-ms", "5"], "cannot hold one packet"),
+        # a buffer smaller than one frame of the test (the model queues whole frames);
+        # short runs, so that on the code before (which ran them, 100 % lost) it fails fast
+        ([*_SHORT, "--buffer-bytes", "10"], "--buffer-bytes 10: the 10-byte buffer toward "
+         "the air cannot hold one 56-byte feedback frame"),
+        ([*_SHORT, "--buffer-bytes", "30", "--reply-size", "0", "--size", "40"],
+         "--buffer-bytes 30: the 30-byte buffer toward the air cannot hold one 40-byte "
+         "command"),
+        ([*_SHORT, "--radio", "xbee-pro", "--size", "255", "--reply-size", "0"],
+         "radio: xbee-pro: the 202-byte buffer toward the air cannot hold one 255-byte"),
         (["--json", "/nonexistent/dir/x.json"], "--json /nonexistent/dir/x.json: no such"),
         (["--radio", "sik-profile"], "--radio sik-profile: give --config FILE"),
         (["--radio", "sik-profile", "--config", str(ROOT / "configs" / "sim.yaml")],
