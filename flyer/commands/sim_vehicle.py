@@ -14,6 +14,7 @@ from flyer.commands.common import (
     duration_problem,
     install_signals,
     load_or_report,
+    output_file_problem,
     run_reporting_link_errors,
 )
 from flyer.config import Config
@@ -35,13 +36,14 @@ def register(sub: Any) -> None:
     simv.add_argument("--sik-radio", type=Path, default=None, metavar="PATH",
                       help="put an emulated SiK radio pair in front of the vehicle: the ground "
                            "radio is a pseudo-terminal, linked at PATH (open it as "
-                           "serial:PATH:57600); --link is then ignored (docs/latency.md)")
+                           "serial:PATH:57600); PATH must be free or a stale link of an "
+                           "earlier run; --link is then ignored (docs/radio.md)")
     simv.add_argument("--sik-flash", type=Path, default=None, metavar="FILE",
                       help="with --sik-radio: keep both radios' saved settings in FILE (JSON), "
                            "as a real radio keeps them over a power cycle")
-    simv.add_argument("--sik-firmware", choices=("2.2", "1.9"), default="2.2",
-                      help="with --sik-radio: which firmware they run (1.9 prints ATI5 as "
-                           "'S1: SERIAL_SPEED=57', 2.2 as 'S1:SERIAL_SPEED=57')")
+    simv.add_argument("--sik-firmware", choices=("2.2", "1.9"), default=None,
+                      help="with --sik-radio: which firmware they run (default 2.2; 1.9 prints "
+                           "ATI5 as 'S1: SERIAL_SPEED=57', 2.2 as 'S1:SERIAL_SPEED=57')")
     simv.add_argument("--safety-pilot", action="store_true",
                       help="a scripted safety pilot, once a ground station heartbeats: PX4 "
                            "arms, takes off and switches to Offboard once flyer streams; "
@@ -59,7 +61,7 @@ def cmd_sim_vehicle(args: argparse.Namespace) -> int:
     from flyer.link.url import parse_link_url
     from flyer.sim.autopilots import parse_sim_param, serve_sim_vehicle
 
-    if problem := duration_problem("--duration", args.duration):
+    if problem := duration_problem("--duration", args.duration) or _radio_problem(args):
         print(f"flyer sim-vehicle: {problem}", file=sys.stderr)
         return EXIT_USAGE
     cfg = load_or_report(args.config) if args.config else Config()
@@ -69,6 +71,9 @@ def cmd_sim_vehicle(args: argparse.Namespace) -> int:
         url = parse_link_url(args.link)
     except ValueError as exc:
         print(f"--link: {exc}", file=sys.stderr)
+        return EXIT_USAGE
+    if url.scheme == "sim":
+        print(f"--link: {SIM_IS_NO_ADDRESS}", file=sys.stderr)
         return EXIT_USAGE
     if args.autopilot is not None and args.autopilot != cfg.sim.autopilot:
         if cfg.sim.params:
@@ -101,9 +106,34 @@ def cmd_sim_vehicle(args: argparse.Namespace) -> int:
         else:
             await _serve_behind_sik(cfg, args, stop, params)
 
-    if run_reporting_link_errors(main, LinkError, "flyer sim-vehicle", args.loop) is None:
+    from flyer.latency.sik_pty import LinkPathError
+
+    errors = (LinkError, LinkPathError)  # the latter: PATH taken between the check and the link
+    if run_reporting_link_errors(main, errors, "flyer sim-vehicle", args.loop) is None:
         return EXIT_USAGE
     return EXIT_OK
+
+
+SIM_IS_NO_ADDRESS = ("'sim' is flyer's embedded simulated vehicle, which this command is: "
+                     "give where it listens or sends, e.g. tcpin:127.0.0.1:5760 (the default), "
+                     "udpin:127.0.0.1:14550 or udpout:127.0.0.1:14540")
+
+
+def _radio_problem(args: argparse.Namespace) -> str | None:
+    """The --sik-* options' one-line problem, before anything starts (None: none)."""
+    from flyer.latency.sik_pty import link_path_problem
+
+    if args.sik_radio is None:
+        given = [o for o, v in (("--sik-flash", args.sik_flash),
+                                ("--sik-firmware", args.sik_firmware)) if v is not None]
+        if given:  # they would be ignored: no radio pair runs without --sik-radio
+            return f"{' and '.join(given)} only with --sik-radio PATH (the emulated radio pair)"
+        return None
+    if problem := link_path_problem(args.sik_radio):
+        return f"--sik-radio: {problem}"
+    if args.sik_flash is not None:  # written after every save: unwritable, found mid-run
+        return output_file_problem("--sik-flash", args.sik_flash)
+    return None
 
 
 async def _serve_behind_sik(cfg: Config, args: argparse.Namespace, stop: asyncio.Event,
@@ -116,10 +146,11 @@ async def _serve_behind_sik(cfg: Config, args: argparse.Namespace, stop: asyncio
     from flyer.sim.autopilots import make_sim_vehicle
 
     log = structlog.get_logger("flyer.sim")
+    firmware = args.sik_firmware or "2.2"
     async with asyncio.TaskGroup() as tasks:
         r = cfg.sim.radio
         emu = await start_emulator(tasks, link_path=args.sik_radio, state_path=args.sik_flash,
-                                   version=FIRMWARES[args.sik_firmware],
+                                   version=FIRMWARES[firmware],
                                    jitter_ms=r.jitter_ms, loss_pct=r.loss_pct, seed=r.seed)
         # the vehicle writes to the air radio's port from boot, as to its TELEM UART
         url = parse_link_url(f"udpout:127.0.0.1:{emu.air_port}")
@@ -128,7 +159,7 @@ async def _serve_behind_sik(cfg: Config, args: argparse.Namespace, stop: asyncio
         runner = tasks.create_task(vehicle.run(), name="sim-vehicle")
         await vehicle.started()
         log.info("sim vehicle behind an emulated SiK radio pair",
-                 ground_radio=str(args.sik_radio), pty=emu.pty_path, firmware=args.sik_firmware,
+                 ground_radio=str(args.sik_radio), pty=emu.pty_path, firmware=firmware,
                  flash=str(args.sik_flash) if args.sik_flash else "in memory",
                  system_id=vehicle.system_id)
         print(f"ground radio: {args.sik_radio} -> {emu.pty_path} (open it as "

@@ -64,6 +64,58 @@ def load_state(path: Path | None) -> dict[str, dict[str, int]]:
         return {}
 
 
+class LinkPathError(Exception):
+    """The ground radio's PATH cannot be linked: one line for the person."""
+
+
+# where a pseudo-terminal's slave lives (Linux, macOS): a link there is a stale one of ours
+PTY_PREFIXES = ("/dev/pts/", "/dev/ttys")
+
+
+def link_path_problem(path: Path) -> str | None:
+    """Why `path` cannot become the link to the ground radio's pty (None: it can). Only a
+    symlink to a pty (an earlier run's, left stale) is replaced: anything else at PATH is
+    someone's file or a device, never deleted."""
+    if path.is_symlink():
+        target = os.readlink(path)
+        if target.startswith(PTY_PREFIXES):
+            return None
+        return (f"{path} is a symlink to {target}, not to a pseudo-terminal: flyer replaces "
+                "only its own stale links; remove it, or give another PATH")
+    if path.exists():
+        kind = "a directory" if path.is_dir() else (
+            "a regular file" if path.is_file() else "a device or other special file")
+        return (f"{path} exists and is {kind}: flyer makes the link only where nothing is, "
+                "or over a stale link of its own; give another PATH, e.g. /tmp/flyer-sik")
+    parent = path.parent
+    if not parent.is_dir():
+        return f"{parent} is not a directory: the link {path} cannot be made there"
+    if not os.access(parent, os.W_OK | os.X_OK):
+        return f"{parent} is not writable: the link {path} cannot be made there"
+    return None
+
+
+def place_link(path: Path, pty_path: str) -> None:
+    """`path` -> `pty_path`, replacing only a stale pty link; LinkPathError otherwise."""
+    if problem := link_path_problem(path):
+        raise LinkPathError(problem)
+    try:
+        with contextlib.suppress(FileNotFoundError):
+            if path.is_symlink():
+                path.unlink()
+        path.symlink_to(pty_path)
+    except OSError as exc:  # a race with another program at PATH, a read-only disk
+        raise LinkPathError(f"cannot link {path} to {pty_path} "
+                            f"({exc.strerror or exc})") from exc
+
+
+def _points_at(path: Path, target: str) -> bool:
+    try:
+        return os.readlink(path) == target
+    except OSError:
+        return False
+
+
 def garble(data: bytes) -> bytes:
     """What a UART at the wrong baud reads: framing errors, other bytes (none is '+')."""
     return bytes(((b * 37 + 11) & 0xFF) | 0x80 for b in data)
@@ -125,9 +177,7 @@ class SikRadioEmulator:
             os.set_blocking(self._master, False)
             self.pty_path = os.ttyname(self._slave)
             if self.link_path is not None:
-                with contextlib.suppress(FileNotFoundError):
-                    self.link_path.unlink()
-                self.link_path.symlink_to(self.pty_path)
+                place_link(self.link_path, self.pty_path)
             self._air = StampedSocket(loop, local=(self.air_host, self._air_port),
                                       on_readable=self._pump)  # fmt: skip
             loop.add_reader(self._master, self._on_pty)
@@ -145,8 +195,8 @@ class SikRadioEmulator:
             for fd in (self._master, self._slave):
                 with contextlib.suppress(OSError):
                     os.close(fd)
-            if self.link_path is not None and self.link_path.is_symlink():
-                with contextlib.suppress(OSError):
+            if self.link_path is not None and _points_at(self.link_path, self.pty_path):
+                with contextlib.suppress(OSError):  # ours still: not one re-pointed since
                     self.link_path.unlink()
 
     @property
