@@ -9,7 +9,8 @@
 
 Refused while the vehicle reports itself armed (its HEARTBEAT, listened to before the
 radio is touched): command mode stops the telemetry for seconds. Exit 0 done, 1 the
-radios did not do it (the line says what each now holds), 2 a usage or config problem.
+radios did not do it (the line says what each now holds), 2 a usage or config problem
+(a port that is not there or does not open among them, said before any listening).
 """
 
 from __future__ import annotations
@@ -96,6 +97,9 @@ async def radio_main(action: str, cfg: Any, port: str, args: Any) -> int:
     link = cfg.vehicle.link
     first = args.baud or (link.baud if link.scheme == "serial" and link.device == port else 57600)
     bauds = [first] if args.baud else [first, *setup.USUAL_BAUDS]
+    if problem := setup.port_problem(port, first):  # before 3 s of listening to nothing
+        print(f"flyer radio {action}: {problem}", file=sys.stderr)
+        return EXIT_USAGE
     armed = await setup.vehicle_armed(port, bauds[:2], cfg.vehicle.target_system)
     if armed:
         print(f"flyer radio {action}: {setup.ARMED_REFUSAL}: disarm first, nothing was "

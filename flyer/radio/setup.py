@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import asyncio
 import contextlib
+import os
 import time
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
@@ -563,6 +564,21 @@ async def vehicle_armed(port: str, bauds: list[int], target_system: int) -> bool
                         return bool(msg.base_mode & mavlink2.MAV_MODE_FLAG_SAFETY_ARMED)
         finally:
             line.close()
+    return None
+
+
+def port_problem(port: str, baud: int) -> str | None:
+    """Why the ground radio's port cannot be opened at all (None: it opens), said before
+    flyer listens for a heartbeat on it: a missing port is the config's or the cable's, not
+    something the radios did."""
+    if not os.path.exists(port):  # a dangling link (a stale emulator's) included
+        return f"{port}: no such device (the radio unplugged, or the path wrong?)"
+    line = SerialLine(port, baud)
+    try:
+        line.open()
+    except AtError as exc:
+        return str(exc)
+    line.close()
     return None
 
 

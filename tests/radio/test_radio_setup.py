@@ -151,3 +151,25 @@ async def test_the_air_radio_and_the_autopilots_port_change_together_and_back(si
     assert "the vehicle is heard through the air radio at 57600 baud" in out
     assert vehicle.params["SERIAL1_BAUD"] == 57 and vehicle.telem_baud() == 57600
     assert runs(sik_rig, GROUND) == runs(sik_rig, AIR) == STOCK
+
+
+def test_a_port_that_is_not_there_is_one_line_exit_2_without_listening(tmp_path, capsys):
+    """It listened 3 s for a heartbeat on the missing port ("whether it is armed cannot be
+    known ...; going on"), then said "cannot open" with exit 1, which means "the radios did
+    not do it"; a missing port is the config's or the cable's: exit 2, nothing else said."""
+    import json
+
+    from flyer.cli import main
+
+    missing = tmp_path / "ttyUSB9"
+    cfg = tmp_path / "rig.yaml"
+    cfg.write_text(json.dumps({"vehicle": {"link": f"serial:{missing}:57600",
+                                           "radio_profile": {"MAX_WINDOW": 8}}}))
+    for action in ("show", "apply"):
+        code = main(["radio", action, "--config", str(cfg), "--journal",
+                     str(tmp_path / "journal.json")])
+        out, err = capsys.readouterr()
+        assert code == 2, (out, err)
+        assert out == "" and err.strip().splitlines() == [
+            f"flyer radio {action}: {missing}: no such device (the radio unplugged, or the path "
+            "wrong?)"]
