@@ -121,6 +121,8 @@ def cmd_run(args: argparse.Namespace) -> int:
             radios = await _read_radios(cfg, stop, flog)
             if stop.is_set():
                 return {"stopped_before_start": True}
+            if deaf := radios.baud_problem(cfg.vehicle.radio_profile):
+                return {"refused": deaf}  # a link known deaf: nothing opened, nothing armed
         daemon = Daemon(cfg, watch_terminal=True,
                         radios_read=radios.reading if radios is not None else None)
         loop = asyncio.get_running_loop()
@@ -147,6 +149,9 @@ def cmd_run(args: argparse.Namespace) -> int:
     for sock in held:  # the view's server closed them (closing twice is harmless)
         sock.close()
     if summary is None:
+        return EXIT_USAGE
+    if "refused" in summary:
+        print(f"flyer: {summary['refused']}", file=sys.stderr)
         return EXIT_USAGE
     if summary.get("stopped_before_start"):
         print("flyer: stopped before the flight started (while reading the radios)",

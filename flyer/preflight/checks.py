@@ -108,9 +108,11 @@ def check_link(cfg: Config, obs: Observation) -> Check:
             s, c = f.other_autopilots[0]
             why = (f"; an autopilot heartbeats as system {s} component {c}: set "
                    "vehicle.target_system to it")
+        hint = "(is the vehicle powered, the radio paired, the baud rate right?)"
+        if deaf := _deaf_radio(cfg, obs):  # known, not guessed: the likely cause
+            hint = f"(likely cause: {deaf})"
         return Check("link", FAIL, f"no heartbeat from system {v.target_system} on "
-                     f"{obs.link_url} in {obs.waited_s:g} s{why} (is the vehicle powered, the "
-                     "radio paired, the baud rate right?)")
+                     f"{obs.link_url} in {obs.waited_s:g} s{why} {hint}")
     hb = obs.heartbeat
     autopilot = _enum_name("MAV_AUTOPILOT", hb.autopilot, "MAV_AUTOPILOT_")
     kind = _enum_name("MAV_TYPE", hb.vehicle_type, "MAV_TYPE_")
@@ -152,6 +154,14 @@ def check_link(cfg: Config, obs: Observation) -> Check:
     return Check("link", status, ", ".join(parts), tuple(notes),
                  {"url": obs.link_url, "rtt_ms": obs.rtt_ms, "loss_pct": obs.loss_pct,
                   "radio": obs.radio, "version": obs.autopilot_version})  # fmt: skip
+
+
+def _deaf_radio(cfg: Config, obs: Observation) -> str | None:
+    """The ground radio found at another baud than the link opens (None: not so, or not
+    known)."""
+    if obs.radios is None:
+        return None
+    return obs.radios.baud_problem(cfg.vehicle.radio_profile or {})
 
 
 # ------------------------------------------------------------------- signing
@@ -598,14 +608,17 @@ def check_radios(cfg: Config, obs: Observation) -> Check:
     parts = [f"local {sp.describe(r.local.params, keys)}"]
     notes: list[str] = []
     status = PASS
+    if deaf := seen.baud_problem(profile):  # `flyer run` refuses this link: so does this
+        status = FAIL
+        notes.append(deaf)
     if r.remote is None:
-        return Check("radios", WARN, parts[0] + "; the remote radio does not answer over the "
-                     "air (out of reach, or at other settings)",
-                     ("`flyer radio show` once the vehicle's radio is on",))
+        return Check("radios", worst((status, WARN)), parts[0] + "; the remote radio does not "
+                     "answer over the air (out of reach, or at other settings)",
+                     (*notes, "`flyer radio show` once the vehicle's radio is on"))
     parts.append(f"remote {sp.describe(r.remote.params, keys)}")
     off = {end: d for end, d in seen.differs(profile).items() if d}
     if off:
-        status = WARN
+        status = worst((status, WARN))
         for end, diff in off.items():
             notes.append(f"the {end} radio differs from vehicle.radio_profile: " + ", ".join(
                 f"{n} (profile {v})" for n, v in diff.items()) + ": `flyer radio apply`")

@@ -588,15 +588,16 @@ ARMED_REFUSAL = ("the vehicle reports itself armed: flyer does not touch the rad
 
 async def read_radios(port: str, bauds: list[int], target_system: int, say: Say) -> RadiosSeen:
     """Both radios' settings, or why they were not read (armed, no radio): never raises
-    for the radio, and leaves the ground radio in data mode."""
+    for the radio, and leaves the ground radio in data mode. `bauds[0]` is the link's own
+    (kept: a radio found at another is a deaf link, RadiosSeen.baud_problem)."""
     armed = await vehicle_armed(port, bauds[:2], target_system)
     if armed:
-        return RadiosSeen(port, problem="not read: " + ARMED_REFUSAL)
+        return RadiosSeen(port, problem="not read: " + ARMED_REFUSAL, link_baud=bauds[0])
     radio = RadioPort(port, bauds, say)
     try:
         await radio.connect()
-        return RadiosSeen(port, await radio.read())
+        return RadiosSeen(port, await radio.read(), link_baud=bauds[0])
     except AtError as exc:
-        return RadiosSeen(port, problem=str(exc))
+        return RadiosSeen(port, problem=str(exc), link_baud=bauds[0])
     finally:
         await radio.close()
