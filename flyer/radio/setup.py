@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import asyncio
 import contextlib
+import os
 import time
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
@@ -566,21 +567,37 @@ async def vehicle_armed(port: str, bauds: list[int], target_system: int) -> bool
     return None
 
 
+def port_problem(port: str, baud: int) -> str | None:
+    """Why the ground radio's port cannot be opened at all (None: it opens), said before
+    flyer listens for a heartbeat on it: a missing port is the config's or the cable's, not
+    something the radios did."""
+    if not os.path.exists(port):  # a dangling link (a stale emulator's) included
+        return f"{port}: no such device (the radio unplugged, or the path wrong?)"
+    line = SerialLine(port, baud)
+    try:
+        line.open()
+    except AtError as exc:
+        return str(exc)
+    line.close()
+    return None
+
+
 ARMED_REFUSAL = ("the vehicle reports itself armed: flyer does not touch the radios of an "
                  "armed vehicle (command mode stops its telemetry for seconds)")
 
 
 async def read_radios(port: str, bauds: list[int], target_system: int, say: Say) -> RadiosSeen:
     """Both radios' settings, or why they were not read (armed, no radio): never raises
-    for the radio, and leaves the ground radio in data mode."""
+    for the radio, and leaves the ground radio in data mode. `bauds[0]` is the link's own
+    (kept: a radio found at another is a deaf link, RadiosSeen.baud_problem)."""
     armed = await vehicle_armed(port, bauds[:2], target_system)
     if armed:
-        return RadiosSeen(port, problem="not read: " + ARMED_REFUSAL)
+        return RadiosSeen(port, problem="not read: " + ARMED_REFUSAL, link_baud=bauds[0])
     radio = RadioPort(port, bauds, say)
     try:
         await radio.connect()
-        return RadiosSeen(port, await radio.read())
+        return RadiosSeen(port, await radio.read(), link_baud=bauds[0])
     except AtError as exc:
-        return RadiosSeen(port, problem=str(exc))
+        return RadiosSeen(port, problem=str(exc), link_baud=bauds[0])
     finally:
         await radio.close()
