@@ -43,7 +43,7 @@ from flight_windows import until_steering
 
 from flyer.commands.run import _print_summary
 from flyer.daemon import Daemon
-from flyer.latency.oneway import MIN_PROBES
+from flyer.latency.oneway import MIN_PROBES, OFFSET_PROBES
 from flyer.latest import Latest
 from flyer.sim.arducopter import SimVehicle
 from flyer.view.state import live_frame
@@ -174,22 +174,31 @@ def _truth(daemon: Daemon, rec: Record) -> tuple[Samples, Samples]:
 
 
 def _errors(rec: Record, truth: Samples, leg: int, key: str, since_s: float, steer_s: float,
-            share: float) -> list[tuple[float, float, float, float]]:  # fmt: skip
-    """(shown ms, truth ms, error ms, bound ms) of each status line after `since_s` that
+            share: float) -> list[tuple[float, ...]]:  # fmt: skip
+    """(shown ms, truth ms, error ms, bound ms, s after the steering's start, the last 3 s'
+    truth ms: for the report) of each status line after `since_s`, whose window of
+    answers (the estimate's median is over the last OFFSET_PROBES) holds more answers of
+    the steering than of before it (an overload starts with the steering: until then the
+    median is the unloaded link's, by construction; one loaded run's line at the start of
+    the overload read 242 ms against 1234), that
     shows a number while steering, the truth being the median of the flight's so far;
     the bound three standard errors of the line's figure (its probes' own spread) and
     `share` of the truth (what the probes cannot see: a setpoint is not a probe, the air
     radio's turn-taking is not the ground's)."""
     out = []
-    for (t, _, line), se_ms in zip(rec.shown, rec.se_ms, strict=True):
+    before = max((answered for t, answered, _ in rec.shown if t <= steer_s), default=0)
+    for (t, answered, line), se_ms in zip(rec.shown, rec.se_ms, strict=True):
         if t < since_s or not isinstance(line[key], int | float) or line["phase"] != "steer":
+            continue
+        if answered - before <= min(answered, OFFSET_PROBES) / 2:
             continue
         so_far = [v for when, v in truth if steer_s <= when <= t]
         recent = [v for when, v in truth if t - 3.0 <= when <= t]
         if len(so_far) >= 50 and len(recent) >= 10:  # still flying and heard
             true_ms = statistics.median(so_far) * 1e3
             bound_ms = 3 * (se_ms[leg] or 0.0) + share * true_ms
-            out.append((line[key], true_ms, line[key] - true_ms, bound_ms))
+            out.append((line[key], true_ms, line[key] - true_ms, bound_ms, t - steer_s,
+                        statistics.median(recent) * 1e3))
     return out
 
 
@@ -219,10 +228,12 @@ def _judge(rec: Record, summary: dict[str, Any], truth: Any, steer_s: float,
         final = summary[f"{name}_ms"]
         se_ms = summary["loop_latency"][name]["link_se_ms"]
         true_ms = statistics.median(v for t, v in samples if t >= steer_s) * 1e3
+        before = max((answered for t, answered, _ in rec.shown if t <= steer_s), default=0)
         figures.append(
-            f"{key}: {len(errs)} lines, median |error| "
+            f"{key}: {len(errs)} lines ({before} answers before the steering), median |error| "
             f"{statistics.median(abs(e[2]) / e[1] for e in errs):.1%}, worst "
-            f"{worst[2] / worst[1]:+.1%} ({worst[0]} vs {worst[1]:.1f}, bound {worst[3]:.1f}); "
+            f"{worst[2] / worst[1]:+.1%} ({worst[0]} vs {worst[1]:.1f}, bound {worst[3]:.1f}, "
+            f"at {worst[4]:.1f} s, the last 3 s' truth {worst[5]:.1f}); "
             f"summary {final} vs {true_ms:.1f} (se {se_ms})")
         assert all(abs(e[2]) <= e[3] for e in errs), figures
         assert isinstance(final, float), figures
