@@ -232,10 +232,8 @@ def test_a_live_course_refuses_the_scripted_pilot_in_one_line(tmp_path, capsys, 
     assert not (tmp_path / "flights").exists()
 
 
-def test_a_live_session_does_not_start_without_the_persons_device(tmp_path, capsys):
-    """Issue 29 item 4: with no paddles connected it warned, armed, took off, "steered"
-    under the input failsafe and wrote a session at 0 %. Now it waits for the device,
-    saying so, and without it starts nothing: one line, exit 2, no flight, no session."""
+def _rig_without_paddles(tmp_path):
+    """(course, config) files: a rig whose serial paddles are not plugged in."""
     course = tmp_path / "c.yaml"
     course.write_text(yaml.safe_dump(COURSE))
     cfg = tmp_path / "rig.yaml"
@@ -243,6 +241,14 @@ def test_a_live_session_does_not_start_without_the_persons_device(tmp_path, caps
         "records": {"root": str(tmp_path / "flights")}, "logging": {"level": "error"},
         "inputs": {"paddles": {"source": "serial",
                                "serial": {"device": str(tmp_path / "no-paddles")}}}}))
+    return course, cfg
+
+
+def test_a_live_session_does_not_start_without_the_persons_device(tmp_path, capsys):
+    """Issue 29 item 4: with no paddles connected it warned, armed, took off, "steered"
+    under the input failsafe and wrote a session at 0 %. Now it waits for the device,
+    saying so, and without it starts nothing: one line, exit 2, no flight, no session."""
+    course, cfg = _rig_without_paddles(tmp_path)
     session = tmp_path / "S01.json"
     code = main(["course", "--pilot", "live", "--config", str(cfg), "--course", str(course),
                  "--subject", "S01", "--view", "127.0.0.1:0", "--max-time", "5",
@@ -282,13 +288,7 @@ def test_an_input_wait_out_of_range_says_the_range_it_wants(tmp_path, capsys, se
     """`--input-wait 0` said "must be 0 to 3600 s, got 0.0": a refusal of the value it
     named as allowed. Now it says more than 0, at most 3600, in one line, before anything
     opens."""
-    course = tmp_path / "c.yaml"
-    course.write_text(yaml.safe_dump(COURSE))
-    cfg = tmp_path / "rig.yaml"
-    cfg.write_text(yaml.safe_dump({
-        "records": {"root": str(tmp_path / "flights")}, "logging": {"level": "error"},
-        "inputs": {"paddles": {"source": "serial",
-                               "serial": {"device": str(tmp_path / "no-paddles")}}}}))
+    course, cfg = _rig_without_paddles(tmp_path)
     code = main(["course", "--pilot", "live", "--config", str(cfg), "--course", str(course),
                  "--input-wait", seconds])
     _, err = capsys.readouterr()
